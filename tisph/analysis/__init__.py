@@ -1,0 +1,1 @@
+"""Analysis tools for tisph: exact reference solutions and error metrics (pure NumPy)."""

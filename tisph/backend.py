@@ -1,0 +1,60 @@
+"""The one place where tisph starts the Taichi runtime (style rule 3).
+
+`init(arch, fp)` calls `ti.init` with `enable_fallback=False`, so that a missing CUDA or Vulkan device is an
+error and never a silent run on the CPU, and reports the arch that actually ran.
+"""
+import os
+
+ARCHS = ("cpu", "vulkan", "cuda")
+PRECISIONS = {"f32": 32, "f64": 64, "32": 32, "64": 64}
+
+_current = None  # dict(arch=..., fp=...) of the running runtime, or None
+
+
+def parse_fp(fp):
+    """'f32'/'32'/32 -> 32, 'f64'/'64'/64 -> 64; anything else is a ConfigError."""
+    from .errors import ConfigError
+    key = str(fp).lower()
+    if key not in PRECISIONS:
+        raise ConfigError(f"unknown precision {fp!r}; choose one of f32, f64")
+    return PRECISIONS[key]
+
+
+def init(arch="cpu", fp="f64", *, threads=None, debug=False, fast_math=None):
+    """Start (or restart) Taichi on `arch` ('cpu' | 'vulkan' | 'cuda') with default float `fp`.
+
+    fast_math defaults to False on f64 (reference runs; style.md §2.4) and True on f32. Returns a dict
+    with the arch that ran and the precision, for meta.json. Raises BackendError if the arch is absent.
+    """
+    from .errors import BackendError, ConfigError
+    global _current
+    if arch not in ARCHS:
+        raise ConfigError(f"unknown backend {arch!r}; choose one of {', '.join(ARCHS)}")
+    bits = parse_fp(fp)
+    if arch == "vulkan":
+        os.environ.setdefault("XDG_RUNTIME_DIR", "/tmp")  # silences lavapipe's runtime-dir warning
+    import taichi as ti
+    ti_arch = {"cpu": ti.cpu, "vulkan": ti.vulkan, "cuda": ti.cuda}[arch]
+    kw = dict(arch=ti_arch, default_fp=ti.f64 if bits == 64 else ti.f32, default_ip=ti.i32,
+              enable_fallback=False, log_level=ti.ERROR, debug=debug,
+              fast_math=(bits == 32) if fast_math is None else fast_math)
+    if arch == "cpu" and threads:
+        kw["cpu_max_num_threads"] = int(threads)
+    if _current is not None:
+        ti.reset()
+    try:
+        ti.init(**kw)
+    except Exception as exc:  # Taichi raises RuntimeError for an absent device
+        _current = None
+        raise BackendError(f"backend {arch!r} is not available here ({str(exc).strip().splitlines()[-1]})") from None
+    ran = ti.lang.impl.current_cfg().arch
+    ran_name = {ti.x64: "cpu", ti.arm64: "cpu", ti.vulkan: "vulkan", ti.cuda: "cuda"}.get(ran, str(ran))
+    if ran_name != arch:
+        raise BackendError(f"asked for {arch!r} but Taichi started {ran_name!r}")
+    _current = dict(arch=ran_name, fp=f"f{bits}", taichi=".".join(map(str, ti.__version__)))
+    return dict(_current)
+
+
+def current():
+    """The running backend as a dict (arch, fp), or None if `init` has not been called."""
+    return None if _current is None else dict(_current)

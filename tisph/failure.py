@@ -1,0 +1,55 @@
+"""Failure detection, spec §10: a non-finite value, rho <= 0, p < 0, u < 0, or a particle outside a wall.
+
+`first_bad` is one parallel pass that returns the lowest bad memory index (an integer atomic min, so the
+answer is deterministic) or -1; `diagnose` names the field on the host.
+"""
+import math
+
+import taichi as ti
+
+
+@ti.data_oriented
+class FailureCheck:
+    def __init__(self, dim, box_lo, box_hi, walls):
+        self.dim = dim
+        self.lo = [float(v) for v in box_lo]
+        self.hi = [float(v) for v in box_hi]
+        self.walls = tuple(bool(w) for w in walls)
+
+    @ti.func
+    def _finite(self, q):
+        return (q == q) & (ti.abs(q) <= 1e300 if ti.static(ti.lang.impl.get_runtime().default_fp == ti.f64)
+                           else ti.abs(q) <= 3e38)
+
+    @ti.kernel
+    def first_bad(self, r: ti.template()) -> ti.i32:
+        bad = r.n
+        for i in range(r.n):
+            ok = self._finite(r.rho[i]) & self._finite(r.u[i]) & self._finite(r.p[i])
+            ok = ok & (r.rho[i] > 0.0) & (r.u[i] >= 0.0) & (r.p[i] >= 0.0)
+            for d in ti.static(range(self.dim)):
+                ok = ok & self._finite(r.x[i][d]) & self._finite(r.v[i][d])
+                if ti.static(self.walls[d]):
+                    ok = ok & (r.x[i][d] >= self.lo[d]) & (r.x[i][d] <= self.hi[d])
+            if not ok:
+                ti.atomic_min(bad, i)
+        return -1 if bad == r.n else bad
+
+    def diagnose(self, r, i, eos):
+        """(field, value) of the first violated condition of particle i (memory index)."""
+        x = r.x[i].to_numpy().tolist()
+        v = r.v[i].to_numpy().tolist()
+        rho, u, p = float(r.rho[i]), float(r.u[i]), float(r.p[i])
+        for name, val in (("x", x), ("v", v)):
+            if not all(math.isfinite(c) for c in val):
+                return name, val
+        for name, val in (("rho", rho), ("u", u), ("p", p)):
+            if not math.isfinite(val):
+                return name, val
+        if rho <= 0:
+            return "rho", rho
+        if u < 0:
+            return "u", u
+        if p < 0:
+            return "p", p
+        return "x (outside the walls)", x

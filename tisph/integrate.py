@@ -1,0 +1,43 @@
+"""Time integration: kick-drift-kick leapfrog with a velocity (and energy) predictor, spec §9.
+
+One force evaluation per step, second order (Price et al. 2018, "Phantom", PASA 35, e031, §2.3.2, eqs. 64-67;
+Springel 2005 for the KDK form):
+  v_half = v^n + dt/2 a^n,  u_half = u^n + dt/2 du^n,   x^{n+1} = x^n + dt v_half
+  predicted v* = v^n + dt a^n, u* = u^n + dt du^n  ->  forces a^{n+1}, du^{n+1} at (x^{n+1}, v*, u*)
+  v^{n+1} = v_half + dt/2 a^{n+1},  u^{n+1} = u_half + dt/2 du^{n+1}
+Time step (spec §9, Monaghan 1997): dt = C_cfl min_i h_i / max_j v_sig,ij.
+"""
+import taichi as ti
+
+
+@ti.data_oriented
+class Leapfrog:
+    name = "kdk"
+
+    @ti.kernel
+    def kick_drift(self, r: ti.template(), dt: float):
+        for i in range(r.n):
+            r.v_half[i] = r.v[i] + 0.5 * dt * r.a[i]
+            r.u_half[i] = r.u[i] + 0.5 * dt * r.du[i]
+            r.x[i] = r.x[i] + dt * r.v_half[i]
+            r.v[i] = r.v[i] + dt * r.a[i]      # predictor: the velocity the force pass sees
+            r.u[i] = r.u[i] + dt * r.du[i]
+
+    @ti.kernel
+    def kick(self, r: ti.template(), dt: float):
+        for i in range(r.n):
+            r.v[i] = r.v_half[i] + 0.5 * dt * r.a[i]
+            r.u[i] = r.u_half[i] + 0.5 * dt * r.du[i]
+
+    @ti.kernel
+    def cfl_dt(self, r: ti.template(), cfl: float) -> float:
+        """C_cfl min_i h_i / v_sig,i, with v_sig,i = max_j v_sig,ij from the force pass (inf if no pair)."""
+        dt = ti.math.inf
+        for i in range(r.n):
+            vs = r.vsig[i]
+            if vs > 0.0 or vs != vs:  # NaN propagates, so a broken state cannot pass as a large dt
+                ti.atomic_min(dt, cfl * r.h[i] / vs)
+        return dt
+
+
+INTEGRATORS = {Leapfrog.name: Leapfrog}

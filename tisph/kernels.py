@@ -1,0 +1,147 @@
+"""SPH smoothing kernels W(r, h) by name (spec §1), dimension-generic.
+
+Each kernel offers two `ti.func`s on the squared distance r2 = |x_ij|^2 (so the Gaussian needs no sqrt):
+  w(r2, h) -> W(r, h)
+  f(r2, h) -> F with grad_i W_ij = F * x_ij, x_ij = x_i - x_j (F = W'(r)/r <= 0)
+Both are exactly 0 at and beyond the support radius `support * h` (branch-free `ti.select`, so the pair loops
+vectorise). The normalisation sigma_d depends on `dim` only and is a Python number fixed at construction
+(SWIFT's kernel tables; TrixiParticles' normalization_factor).
+"""
+import math
+
+import taichi as ti
+
+
+@ti.func
+def exp_neg(x):
+    """exp(x) for x <= 0 (clamped at -80), branch-free: 2^n p(r) with |r| <= ln2/2, Cody-Waite split.
+
+    A polynomial instead of the libm call (i) lets LLVM vectorise the pair loop (shared/perf §2) and
+    (ii) runs in f64 on Vulkan, whose SPIR-V has no 64-bit Exp. Degree 11 (f64, rel. error ~2e-16) or 6
+    (f32, ~1e-7)."""
+    xx = ti.max(x, -80.0)
+    n = ti.floor(xx * 1.4426950408889634 + 0.5)
+    r = xx - n * 0.693145751953125 - n * 1.4286068203094173e-06
+    res = 0.0
+    if ti.static(ti.lang.impl.get_runtime().default_fp == ti.f64):
+        pp = 1.0 / 39916800.0
+        for c in ti.static([1.0 / 3628800.0, 1.0 / 362880.0, 1.0 / 40320.0, 1.0 / 5040.0, 1.0 / 720.0,
+                            1.0 / 120.0, 1.0 / 24.0, 1.0 / 6.0, 0.5, 1.0, 1.0]):
+            pp = pp * r + c
+        res = pp * ti.bit_cast((ti.cast(n, ti.i64) + 1023) << 52, ti.f64)
+    else:
+        pp = 1.0 / 720.0
+        for c in ti.static([1.0 / 120.0, 1.0 / 24.0, 1.0 / 6.0, 0.5, 1.0, 1.0]):
+            pp = pp * r + c
+        res = pp * ti.bit_cast((ti.cast(n, ti.i32) + 127) << 23, ti.f32)
+    return res
+
+
+@ti.func
+def _inv_pow(h, d: ti.template()):
+    """h^-d for a compile-time integer d."""
+    ih = 1.0 / h
+    res = ih
+    for _ in ti.static(range(d - 1)):
+        res = res * ih
+    return res
+
+
+@ti.data_oriented
+class Gaussian:
+    """The paper's kernel, eq. (4): W = sigma_d h^-d exp(-q^2), q = r/h, sigma_d = pi^(-d/2).
+
+    Truncated at q = 3 and NOT renormalised: the truncation loses a fraction erfc(3) ~ 2.2e-5 (1D),
+    exp(-9) ~ 1.2e-4 (2D), ~5.2e-4 (3D) of the integral, as in the paper; tests assert int W = 1 to that."""
+    support = 3.0
+
+    def __init__(self, dim):
+        self.dim = dim
+        self.sigma = math.pi ** (-dim / 2.0)
+        self.mass_defect = {1: math.erfc(3.0), 2: math.exp(-9.0),
+                            3: math.erfc(3.0) + 6.0 / math.sqrt(math.pi) * math.exp(-9.0)}[dim]
+
+    @ti.func
+    def w(self, r2, h):
+        q2 = r2 / (h * h)
+        return ti.select(q2 < 9.0, self.sigma * _inv_pow(h, self.dim) * exp_neg(-q2), 0.0)
+
+    @ti.func
+    def f(self, r2, h):
+        ih2 = 1.0 / (h * h)
+        q2 = r2 * ih2
+        return ti.select(q2 < 9.0, -2.0 * ih2 * self.sigma * _inv_pow(h, self.dim) * exp_neg(-q2), 0.0)
+
+
+@ti.data_oriented
+class CubicSpline:
+    """Monaghan & Lattanzio (1985) M4 B-spline, support 2h; sigma_d = 2/3, 10/(7 pi), 1/pi."""
+    support = 2.0
+    mass_defect = 0.0
+
+    def __init__(self, dim):
+        self.dim = dim
+        self.sigma = {1: 2.0 / 3.0, 2: 10.0 / (7.0 * math.pi), 3: 1.0 / math.pi}[dim]
+
+    @ti.func
+    def w(self, r2, h):
+        q = ti.sqrt(r2) / h
+        t = ti.max(2.0 - q, 0.0)
+        inner = 1.0 - 1.5 * q * q + 0.75 * q * q * q
+        return self.sigma * _inv_pow(h, self.dim) * ti.select(q < 1.0, inner, 0.25 * t * t * t)
+
+    @ti.func
+    def f(self, r2, h):
+        r = ti.sqrt(r2)
+        q = r / h
+        t = ti.max(2.0 - q, 0.0)
+        # inner branch divided analytically by r (finite at r = 0); outer has r >= h > 0
+        inner = (-3.0 + 2.25 * q) / (h * h)
+        outer = -0.75 * t * t / (h * ti.max(r, 1e-30))
+        return self.sigma * _inv_pow(h, self.dim) * ti.select(q < 1.0, inner, outer)
+
+
+@ti.data_oriented
+class WendlandC2:
+    """Wendland (1995) C2, support 2h (Dehnen & Aly 2012, table 1): 1D 5/8 (1-q/2)^3 (1.5q+1);
+    2D/3D sigma (1-q/2)^4 (2q+1), sigma = 7/(4 pi), 21/(16 pi)."""
+    support = 2.0
+    mass_defect = 0.0
+
+    def __init__(self, dim):
+        self.dim = dim
+        self.sigma = {1: 5.0 / 8.0, 2: 7.0 / (4.0 * math.pi), 3: 21.0 / (16.0 * math.pi)}[dim]
+
+    @ti.func
+    def w(self, r2, h):
+        q = ti.sqrt(r2) / h
+        t = ti.max(1.0 - 0.5 * q, 0.0)
+        shape = 0.0
+        if ti.static(self.dim == 1):
+            shape = t * t * t * (1.5 * q + 1.0)
+        else:
+            shape = t * t * t * t * (2.0 * q + 1.0)
+        return self.sigma * _inv_pow(h, self.dim) * shape
+
+    @ti.func
+    def f(self, r2, h):
+        q = ti.sqrt(r2) / h
+        t = ti.max(1.0 - 0.5 * q, 0.0)
+        # dW/dq = -3q t^2 (1D) or -5q t^3 (2D/3D); F = dW/dq / (h r) = dW/dq / (q h^2)
+        shape = 0.0
+        if ti.static(self.dim == 1):
+            shape = -3.0 * t * t
+        else:
+            shape = -5.0 * t * t * t
+        return self.sigma * _inv_pow(h, self.dim) * shape / (h * h)
+
+
+KERNELS = {"gaussian": Gaussian, "cubic": CubicSpline, "wendland2": WendlandC2}
+
+
+def make_kernel(name, dim):
+    """The kernel named `name` for dimension `dim`; a ConfigError lists the known names."""
+    from .errors import ConfigError
+    if name not in KERNELS:
+        raise ConfigError(f"unknown kernel {name!r}; choose one of {', '.join(KERNELS)}")
+    return KERNELS[name](dim)

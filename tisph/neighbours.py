@@ -1,0 +1,146 @@
+"""Neighbour search by grid binning (style.md §3.3), exact and dimension-generic.
+
+Every step: count particles per cell (cell width >= the largest kernel support), exclusive scan, and reorder
+the real particles physically into cell order (3-14x faster pair loops than an unsorted order,
+shared/perf §2). Ghosts are binned the same way into their own ranges. No per-cell capacity, no neighbour
+cap, nothing truncated. Counting uses integer atomics (order-independent); the scan and the scatter are
+serial, so the order inside a cell is the previous memory order and runs are bitwise deterministic. Taichi's
+PrefixSumExecutor does not run on ti.cpu (style.md §2.1); the serial scan over cells costs ~1 % of a step.
+
+A pair loop calls `for_each_neighbour(xi, reals, ghosts, hook, si, acc)`: for each cell row along axis 0
+(3^(dim-1) rows, each a contiguous index range) it calls `hook(si, src, j, acc)` for every candidate j of
+both sets; `hook` does the distance test (branch-free) and accumulates into `acc`.
+"""
+import itertools
+
+import numpy as np
+import taichi as ti
+
+
+@ti.data_oriented
+class CellGrid:
+    def __init__(self, dim, box_lo, box_hi, n_real, max_cells):
+        self.dim = dim
+        self.box_lo = np.asarray(box_lo, float)
+        self.box_hi = np.asarray(box_hi, float)
+        self.n_real = n_real
+        self.max_cells = int(max_cells)
+        self.lo = ti.Vector.field(dim, float, shape=())     # lower corner of the cell grid
+        self.ncell = ti.Vector.field(dim, ti.i32, shape=())  # cells per axis in use
+        self.inv_width = ti.field(float, shape=())           # 1 / cell width (same on every axis)
+        self.count = ti.field(ti.i32, shape=self.max_cells)
+        self.start = ti.field(ti.i32, shape=self.max_cells + 1)   # reals of cell c: [start[c], start[c+1])
+        self.gcount = ti.field(ti.i32, shape=self.max_cells)
+        self.gstart = ti.field(ti.i32, shape=self.max_cells + 1)  # ghosts of cell c
+        self.cell = ti.field(ti.i32, shape=n_real)    # cell of each real particle
+        self.order = ti.field(ti.i32, shape=n_real)   # order[k] = particle that goes to slot k
+        # rows of neighbouring cells: offsets along axes 1..dim-1 (axis 0 is the contiguous range)
+        self.row_offsets = list(itertools.product((-1, 0, 1), repeat=dim - 1))
+        self.width = None
+        self.cells_in_use = None
+
+    def set_support(self, radius):
+        """Choose cells of width >= radius covering the box plus `radius` beyond each wall (ghosts live
+        there). If that needs more than max_cells, the cells get wider (slower, still exact)."""
+        lo = self.box_lo - radius
+        ext = (self.box_hi - self.box_lo) + 2.0 * radius
+        width = float(radius)
+        while True:
+            n = np.maximum(1, np.floor(ext / width * (1.0 - 1e-12)).astype(int))
+            if int(np.prod(n)) <= self.max_cells:
+                break
+            width *= 1.05
+        width = float(np.max(ext / n))  # every cell at least `radius` wide along every axis
+        self.width, self.cells_in_use = width, int(np.prod(n))
+        self.lo[None] = lo.tolist()
+        self.ncell[None] = [int(k) for k in n]
+        self.inv_width[None] = 1.0 / width
+
+    @ti.func
+    def cell_coords(self, x):
+        c = ti.Vector.zero(ti.i32, self.dim)
+        for d in ti.static(range(self.dim)):
+            k = ti.cast(ti.floor((x[d] - self.lo[None][d]) * self.inv_width[None]), ti.i32)
+            c[d] = ti.min(ti.max(k, 0), self.ncell[None][d] - 1)
+        return c
+
+    @ti.func
+    def flat(self, c):
+        idx = 0
+        for d in ti.static(range(self.dim - 1, -1, -1)):  # axis 0 fastest: rows along axis 0 are contiguous
+            idx = idx * self.ncell[None][d] + c[d]
+        return idx
+
+    @ti.kernel
+    def _bin(self, xs: ti.template(), n: ti.i32, cell: ti.template(), count: ti.template(),
+             start: ti.template(), order: ti.template()):
+        ncells = 1
+        for d in ti.static(range(self.dim)):
+            ncells *= self.ncell[None][d]
+        for c in range(ncells):
+            count[c] = 0
+        for i in range(n):
+            c = self.flat(self.cell_coords(xs[i]))
+            cell[i] = c
+            ti.atomic_add(count[c], 1)
+        ti.loop_config(serialize=True)
+        for c in range(ncells + 1):
+            if c == 0:
+                start[0] = 0
+            else:
+                start[c] = start[c - 1] + count[c - 1]
+        for c in range(ncells):
+            count[c] = 0
+        ti.loop_config(serialize=True)
+        for i in range(n):
+            c = cell[i]
+            order[start[c] + count[c]] = i
+            count[c] += 1
+
+    def sort_reals(self, reals):
+        """Bin the real particles and reorder all their state into cell order."""
+        self._bin(reals.x, self.n_real, self.cell, self.count, self.start, self.order)
+        reals.gather(self.order)
+
+    def sort_ghosts(self, ghosts, n_ghosts):
+        """Bin ghosts (positions in ghosts.x) and reorder their (src, flip) into cell order."""
+        self._bin(ghosts.x, n_ghosts, ghosts.cell, self.gcount, self.gstart, ghosts.order)
+        self._gather_ghosts(ghosts, n_ghosts)
+
+    @ti.kernel
+    def _gather_ghosts(self, g: ti.template(), n: ti.i32):
+        for k in range(n):
+            g.src_tmp[k] = g.src[g.order[k]]
+            g.flip_tmp[k] = g.flip[g.order[k]]
+        for k in range(n):
+            g.src[k] = g.src_tmp[k]
+            g.flip[k] = g.flip_tmp[k]
+
+    @ti.func
+    def for_each_neighbour(self, xi, reals: ti.template(), ghosts: ti.template(), hook: ti.template(),
+                           si: ti.template(), acc: ti.template()):
+        c = self.cell_coords(xi)
+        n = self.ncell[None]
+        x0 = ti.max(c[0] - 1, 0)
+        x1 = ti.min(c[0] + 1, n[0] - 1)
+        for off in ti.static(self.row_offsets):
+            inside = True
+            row = ti.Vector.zero(ti.i32, self.dim)
+            for d in ti.static(range(1, self.dim)):
+                row[d] = c[d] + off[d - 1]
+                if row[d] < 0 or row[d] >= n[d]:
+                    inside = False
+            if inside:
+                base = self.flat(row)
+                for j in range(self.start[base + x0], self.start[base + x1 + 1]):
+                    hook(si, reals, j, acc)
+                for j in range(self.gstart[base + x0], self.gstart[base + x1 + 1]):
+                    hook(si, ghosts, j, acc)
+
+
+def max_cells_for(box_lo, box_hi, radius, factor=1.0):
+    """Cells needed for width `radius * factor` over the padded box (for the allocation)."""
+    ext = np.asarray(box_hi, float) - np.asarray(box_lo, float) + 2.0 * radius
+    return int(np.prod(np.maximum(1, np.floor(ext / (radius * factor)).astype(int))))
+
+

@@ -1,0 +1,104 @@
+"""Particle storage in Taichi fields, sized to the scene (no padding to 3D, no unused fields).
+
+Symbols (style rule 7): x position [m], v velocity [m/s], m mass [kg], rho density [kg/m^dim], u specific
+internal energy [J/kg] (PySPH uses u for x-velocity; here it is energy), p pressure, c sound speed, h
+smoothing length. Pair code uses x_ij = x_i - x_j. Vectors are `ti.Vector.field(dim, float)` even for dim 1.
+
+Two sets share one layout for what the pair loops read (x, v, m, rho, p, c, h), so a pair hook works on either:
+  RealParticles  the evolved particles, kept in cell order (reordered every step by neighbours.CellGrid)
+  GhostParticles the wall mirror images (walls.py), rebuilt every step from the real ones
+"""
+import numpy as np
+import taichi as ti
+
+
+def _vec(dim):
+    return ti.Vector.field(dim, float)
+
+
+@ti.data_oriented
+class RealParticles:
+    """The evolved particles. `permuted` lists the fields that carry state across steps; they are gathered
+    into cell order every step with one generic kernel (no hand-kept copy list per field)."""
+
+    def __init__(self, dim, n):
+        self.dim, self.n = dim, n
+        self.x = _vec(dim)        # position
+        self.v = _vec(dim)        # velocity at the force evaluation (predicted, spec §9 scheme)
+        self.u = ti.field(float)  # specific internal energy at the force evaluation
+        self.m = ti.field(float)  # mass
+        self.h = ti.field(float)  # smoothing length
+        self.a = _vec(dim)        # dv/dt from the last force pass
+        self.du = ti.field(float)     # du/dt from the last force pass
+        self.v_half = _vec(dim)   # half-kicked velocity between kick-drift and kick
+        self.u_half = ti.field(float)  # half-kicked energy
+        self.ident = ti.field(ti.i32)  # the particle's index in the scene's initial state
+        self.rho = ti.field(float)    # summation density, eq. (1)
+        self.p = ti.field(float)      # pressure, eq. (19)
+        self.c = ti.field(float)      # sound speed
+        self.vsig = ti.field(float)   # max_j signal velocity v_sig,ij (spec §9)
+        self.permuted = [self.x, self.v, self.u, self.m, self.h, self.a, self.du, self.v_half, self.u_half,
+                         self.ident]
+        self.scratch = [_vec(dim) if isinstance(f, ti.MatrixField) else ti.field(ti.i32 if f is self.ident
+                                                                                  else float)
+                        for f in self.permuted]
+        fb = ti.FieldsBuilder()
+        fb.dense(ti.i, n).place(*self.permuted, self.rho, self.p, self.c, self.vsig, *self.scratch)
+        self._tree = fb.finalize()
+
+    @ti.kernel
+    def gather(self, order: ti.template()):
+        """Apply the permutation: field[k] <- field[order[k]] for every permuted field (via scratch)."""
+        for k in range(self.n):
+            src = order[k]
+            for f in ti.static(range(len(self.permuted))):
+                self.scratch[f][k] = self.permuted[f][src]
+        for k in range(self.n):
+            for f in ti.static(range(len(self.permuted))):
+                self.permuted[f][k] = self.scratch[f][k]
+
+    def load(self, *, x, v, m, u, h, ident=None, a=None, du=None):
+        n, dim = self.n, self.dim
+        self.x.from_numpy(np.asarray(x, dtype=_np_fp()).reshape(n, dim))
+        self.v.from_numpy(np.asarray(v, dtype=_np_fp()).reshape(n, dim))
+        self.m.from_numpy(np.asarray(m, dtype=_np_fp()).reshape(n))
+        self.u.from_numpy(np.asarray(u, dtype=_np_fp()).reshape(n))
+        self.h.from_numpy(np.asarray(h, dtype=_np_fp()).reshape(n))
+        self.ident.from_numpy(np.arange(n, dtype=np.int32) if ident is None else np.asarray(ident, np.int32))
+        self.a.from_numpy(np.zeros((n, dim), _np_fp()) if a is None else np.asarray(a, _np_fp()).reshape(n, dim))
+        self.du.from_numpy(np.zeros(n, _np_fp()) if du is None else np.asarray(du, _np_fp()).reshape(n))
+
+    def to_numpy(self, names=("x", "v", "m", "u", "h", "rho", "p", "c", "a", "du", "ident")):
+        """Copies of the named fields, in the current (cell) memory order."""
+        return {k: getattr(self, k).to_numpy() for k in names}
+
+
+@ti.data_oriented
+class GhostParticles:
+    """Mirror images of real particles near walls (spec §8). `src` is the real particle (current memory
+    index) and `flip` the per-axis mirror code: 0 none, 1 across the lower wall, 2 across the upper wall."""
+
+    def __init__(self, dim, capacity):
+        self.dim, self.capacity = dim, capacity
+        self.x = _vec(dim)
+        self.v = _vec(dim)
+        self.m = ti.field(float)
+        self.rho = ti.field(float)
+        self.p = ti.field(float)
+        self.c = ti.field(float)
+        self.h = ti.field(float)
+        self.src = ti.field(ti.i32)
+        self.flip = ti.Vector.field(dim, ti.i32)
+        self.src_tmp = ti.field(ti.i32)
+        self.flip_tmp = ti.Vector.field(dim, ti.i32)
+        self.cell = ti.field(ti.i32)    # cell of each ghost (binning)
+        self.order = ti.field(ti.i32)   # binning permutation
+        self.count = ti.field(ti.i32, shape=())   # ghosts in use this step (may exceed capacity: grow)
+        fb = ti.FieldsBuilder()
+        fb.dense(ti.i, capacity).place(self.x, self.v, self.m, self.rho, self.p, self.c, self.h, self.src,
+                                       self.flip, self.src_tmp, self.flip_tmp, self.cell, self.order)
+        self._tree = fb.finalize()
+
+
+def _np_fp():
+    return np.float64 if ti.lang.impl.get_runtime().default_fp == ti.f64 else np.float32

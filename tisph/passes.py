@@ -1,0 +1,99 @@
+"""The few generic kernels of a step: density (+ EOS), smoothing length, force, and pair counting.
+
+Each particle gathers over its own neighbours (style rule 8: no float atomics, bitwise deterministic). The
+pair loops are branch-free: kernels return exactly 0 beyond their support, so every candidate is evaluated
+and masked arithmetically, which lets LLVM vectorise the loop (shared/perf §2). One force kernel serves every
+method: the method contributes only its `force_pair` hook.
+"""
+import taichi as ti
+
+
+@ti.data_oriented
+class Passes:
+    def __init__(self, *, dim, kernel, eos, method, grid, adaptive_h=False, eta_h=1.3):
+        self.dim, self.kernel, self.eos, self.method, self.grid = dim, kernel, eos, method, grid
+        self.adaptive_h, self.eta_h = bool(adaptive_h), float(eta_h)
+        vec = ti.types.vector(dim, float)
+        self.view = ti.types.struct(x=vec, v=vec, m=float, rho=float, p=float, c=float, h=float)
+        self.bits = ti.i64 if ti.lang.impl.get_runtime().default_fp == ti.f64 else ti.i32
+        self.force_acc = ti.types.struct(a=vec, du=float, vsig=self.bits)
+
+    @ti.func
+    def load(self, s: ti.template(), j):
+        """The pair-loop view of particle j of set s (reals or ghosts share these field names)."""
+        return self.view(x=s.x[j], v=s.v[j], m=s.m[j], rho=s.rho[j], p=s.p[j], c=s.c[j], h=s.h[j])
+
+    # ------------------------------------------------------------------ density, eq. (1)
+    @ti.func
+    def _density_hook(self, si: ti.template(), src: ti.template(), j, acc: ti.template()):
+        d = si.x - src.x[j]
+        acc += src.m[j] * self.kernel.w(d.dot(d), 0.5 * (si.h + src.h[j]))
+
+    @ti.kernel
+    def density(self, reals: ti.template(), ghosts: ti.template()):
+        """rho_i = sum_j m_j W(x_ij, hbar_ij) over all neighbours, i itself and wall ghosts included (eq. 1);
+        then p_i (eq. 19) and c_i from the current u_i."""
+        for i in range(reals.n):
+            si = self.view(x=reals.x[i], h=reals.h[i])
+            rho = 0.0
+            self.grid.for_each_neighbour(si.x, reals, ghosts, self._density_hook, si, rho)
+            p = self.eos.pressure(rho, reals.u[i])
+            reals.rho[i] = rho
+            reals.p[i] = p
+            reals.c[i] = self.eos.sound_speed(rho, p)
+
+    @ti.kernel
+    def update_h(self, reals: ti.template()):
+        """Adaptive smoothing length (spec §1): h_i = eta_h (m_i / rho_i)^(1/dim), from the latest density."""
+        for i in range(reals.n):
+            reals.h[i] = self.eta_h * ti.pow(reals.m[i] / reals.rho[i], 1.0 / self.dim)
+
+    # ------------------------------------------------------------------ forces, eqs. (2)-(3) or (17)-(18)
+    @ti.func
+    def _force_hook(self, si: ti.template(), src: ti.template(), j, acc: ti.template()):
+        sj = self.load(src, j)
+        x_ij = si.x - sj.x
+        r2 = x_ij.dot(x_ij)
+        hbar = 0.5 * (si.h + sj.h)
+        grad = self.kernel.f(r2, hbar) * x_ij
+        dv, du = self.method.force_pair(si, sj, x_ij, r2, hbar, grad)
+        acc.a += dv
+        acc.du += du
+        # signal velocity (Monaghan 1997; spec §9): v_sig = c_i + c_j - 3 min(0, v_ij.x_ij/r), over
+        # neighbours j != i inside the support. Max as an integer max of the (non-negative) IEEE bit pattern,
+        # which vectorises where a float max reduction does not (shared/perf §2).
+        rs = self.kernel.support * hbar
+        inside = (r2 < rs * rs) & (r2 > 0.0)
+        w = (si.v - sj.v).dot(x_ij) / ti.sqrt(ti.max(r2, 1e-30))
+        vs = ti.select(inside, si.c + sj.c - 3.0 * ti.min(0.0, w), 0.0)
+        vb = ti.bit_cast(vs, self.bits)
+        acc.vsig = ti.select(vb > acc.vsig, vb, acc.vsig)
+
+    @ti.kernel
+    def force(self, reals: ti.template(), ghosts: ti.template()):
+        """dv_i/dt, du_i/dt from the method's pair hook, and max_j v_sig,ij for the time step."""
+        for i in range(reals.n):
+            si = self.load(reals, i)
+            acc = self.force_acc(a=ti.Vector.zero(float, self.dim), du=0.0, vsig=0)
+            self.grid.for_each_neighbour(si.x, reals, ghosts, self._force_hook, si, acc)
+            reals.a[i] = acc.a
+            reals.du[i] = acc.du
+            reals.vsig[i] = ti.bit_cast(acc.vsig, float)
+
+    # ------------------------------------------------------------------ statistics
+    @ti.func
+    def _pair_count_hook(self, si: ti.template(), src: ti.template(), j, acc: ti.template()):
+        d = si.x - src.x[j]
+        r2 = d.dot(d)
+        rs = self.kernel.support * 0.5 * (si.h + src.h[j])
+        acc += ti.select((r2 < rs * rs) & (r2 > 0.0), 1, 0)
+
+    @ti.kernel
+    def count_pairs(self, reals: ti.template(), ghosts: ti.template(), out: ti.template()):
+        """out[i] = number of neighbours j != i inside the support (reals and ghosts): the pair
+        interactions each pass evaluates for particle i (throughput metric, problems.md §4)."""
+        for i in range(reals.n):
+            si = self.view(x=reals.x[i], h=reals.h[i])
+            cnt = 0
+            self.grid.for_each_neighbour(si.x, reals, ghosts, self._pair_count_hook, si, cnt)
+            out[i] = cnt

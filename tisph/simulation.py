@@ -1,0 +1,169 @@
+"""Simulation: particle state + neighbour grid + walls + method + integrator; `run` steps to output times.
+
+A step (spec §9): kick-drift, rebuild neighbours (sort reals by cell, regenerate and bin ghosts), density and
+EOS, ghost state, force pass, kick, failure check (spec §10), next CFL time step, adaptive h.
+"""
+import numpy as np
+import taichi as ti
+
+from .eos import IdealGas
+from .errors import SimulationFailure
+from .failure import FailureCheck
+from .integrate import Leapfrog
+from .kernels import make_kernel
+from .methods import make_method
+from .neighbours import CellGrid, max_cells_for
+from .particles import GhostParticles, RealParticles
+from .passes import Passes
+from .walls import MirrorWalls
+
+
+class Simulation:
+    def __init__(self, cfg, initial, method=None):
+        """`initial` is a scene's InitialState; `method` overrides cfg.method."""
+        self.cfg = cfg
+        self.method_name = method or cfg.method
+        self.dim = cfg.dim
+        self.eos = IdealGas(cfg.gamma)
+        self.kernel = make_kernel(cfg.kernel, cfg.dim)
+        self.method = make_method(self.method_name, dim=cfg.dim, eos=self.eos, alpha=cfg.alpha, beta=cfg.beta)
+        st = initial.validated(cfg, self.eos)
+        self.n = len(st["m"])
+        self.reals = RealParticles(cfg.dim, self.n)
+        self.reals.load(x=st["x"], v=st["v"], m=st["m"], u=st["u"], h=st["h"])
+        self.adaptive = cfg.h_mode == "adaptive"
+        self.h_max = float(st["h"].max())
+        radius = self.kernel.support * self.h_max
+        # adaptive h may shrink under compression: allocate cells for half the smallest initial support,
+        # capped near the particle count (past the cap the cells grow wider: slower, never wrong)
+        r_small = self.kernel.support * float(st["h"].min()) * (0.5 if self.adaptive else 1.0)
+        need = max_cells_for(cfg.box_lo, cfg.box_hi, r_small)
+        self.grid = CellGrid(cfg.dim, cfg.box_lo, cfg.box_hi, self.n, min(need, 2 * self.n + 4096))
+        self.walls = MirrorWalls(cfg.dim, cfg.box_lo, cfg.box_hi, cfg.walls)
+        self.passes = Passes(dim=cfg.dim, kernel=self.kernel, eos=self.eos, method=self.method,
+                             grid=self.grid, adaptive_h=self.adaptive, eta_h=cfg.eta_h)
+        self.integrator = Leapfrog()
+        self.check = FailureCheck(cfg.dim, cfg.box_lo, cfg.box_hi, cfg.walls)
+        self.ghosts = GhostParticles(cfg.dim, 16)
+        self.ghosts = self._ghosts_for(radius)
+        self.t, self.steps, self.dt = 0.0, 0, None
+        self.n_ghosts = 0
+        self._radius = None
+        self._prime()
+
+    # ------------------------------------------------------------------ neighbours and passes
+    def _ghosts_for(self, radius):
+        """A ghost set big enough for this configuration (count first, then allocate with headroom)."""
+        n = self.walls.generate(self.reals, self.ghosts, radius)
+        if n > self.ghosts.capacity:
+            self.ghosts = GhostParticles(self.dim, max(2 * n, 64))
+        return self.ghosts
+
+    def _neighbours(self):
+        radius = self.kernel.support * self.h_max
+        if radius != self._radius:
+            self.grid.set_support(radius)
+            self._radius = radius
+        self.grid.sort_reals(self.reals)
+        n = self.walls.generate(self.reals, self.ghosts, radius)
+        if n > self.ghosts.capacity:  # grow and retry: never drop a ghost
+            self.ghosts = GhostParticles(self.dim, 2 * n)
+            n = self.walls.generate(self.reals, self.ghosts, radius)
+        self.n_ghosts = n
+        self.grid.sort_ghosts(self.ghosts, n)
+        self.walls.fill_geometry(self.reals, self.ghosts, n)
+
+    def _evaluate(self):
+        """Density + EOS, ghost state, force pass, for the current positions and predicted v, u."""
+        self.passes.density(self.reals, self.ghosts)
+        self.walls.fill_state(self.reals, self.ghosts, self.n_ghosts)
+        self.passes.force(self.reals, self.ghosts)
+
+    def _after_forces(self):
+        self.dt = self.integrator.cfl_dt(self.reals, self.cfg.cfl)
+        if self.adaptive:  # spec §1: once per step from the latest summation density, used from the next
+            self.passes.update_h(self.reals)
+            self.h_max = float(self.reals.h.to_numpy().max())
+
+    def _prime(self):
+        self._neighbours()
+        self._evaluate()
+        self._raise_if_failed()
+        self._after_forces()
+
+    def step(self, dt):
+        self.integrator.kick_drift(self.reals, dt)
+        self._neighbours()
+        self._evaluate()
+        self.integrator.kick(self.reals, dt)
+        self.t += dt
+        self.steps += 1
+        self._raise_if_failed()
+        self._after_forces()
+
+    def _raise_if_failed(self):
+        bad = self.check.first_bad(self.reals)
+        if bad >= 0:
+            field, value = self.check.diagnose(self.reals, bad, self.eos)
+            ident = int(self.reals.ident[bad])
+            raise SimulationFailure(step=self.steps, time=self.t, particle=ident, field=field, value=value,
+                                    position=self.reals.x[bad].to_numpy().tolist(), method=self.method_name)
+        if not (self.dt is None or np.isfinite(self.dt)):
+            raise SimulationFailure(step=self.steps, time=self.t, particle=-1, field="dt", value=self.dt,
+                                    method=self.method_name)
+
+    # ------------------------------------------------------------------ running
+    def run(self, until, on_step=None):
+        """Step until t == `until` exactly (the last step is shortened to land on it)."""
+        while self.t < until:
+            if self.steps >= self.cfg.max_steps:
+                raise SimulationFailure(step=self.steps, time=self.t, particle=-1, field="steps",
+                                        value=self.steps, method=self.method_name)
+            dt = min(self.dt, until - self.t)
+            if not np.isfinite(dt) or dt <= 0:
+                raise SimulationFailure(step=self.steps, time=self.t, particle=-1, field="dt", value=dt,
+                                        method=self.method_name)
+            if until - (self.t + dt) < 1e-12 * max(until, 1.0):
+                dt = until - self.t
+                self.step(dt)
+                self.t = until
+            else:
+                self.step(dt)
+            if on_step is not None:
+                on_step(self)
+
+    def state(self, order="ident"):
+        """NumPy copies of the real particles, sorted by scene index (`order='ident'`) or in memory
+        order. p and c are recomputed from the final (kicked) u and the summation density."""
+        d = self.reals.to_numpy()
+        if order == "ident":
+            perm = np.argsort(d["ident"], kind="stable")
+            d = {k: v[perm] for k, v in d.items()}
+        d["p"] = self.eos.pressure_np(d["rho"], d["u"])
+        d["t"], d["step"] = self.t, self.steps
+        return d
+
+    def totals(self):
+        """Total mass, momentum (dim,) and energy sum m (u + |v|^2/2) of the real particles (float64)."""
+        d = self.reals.to_numpy(("m", "v", "u"))
+        m, v, u = (d[k].astype(np.float64) for k in ("m", "v", "u"))
+        return dict(mass=m.sum(), momentum=(m[:, None] * v).sum(axis=0),
+                    energy=float((m * (u + 0.5 * (v * v).sum(axis=1))).sum()))
+
+    def snapshot(self):
+        """Everything needed to restart bitwise: the evolved fields in memory order, t, step and dt."""
+        d = self.reals.to_numpy(("x", "v", "m", "u", "h", "a", "du", "ident", "rho"))
+        d.update(t=self.t, step=self.steps, dt=self.dt, h_max=self.h_max, method=self.method_name)
+        return d
+
+    def restore(self, snap):
+        self.reals.load(x=snap["x"], v=snap["v"], m=snap["m"], u=snap["u"], h=snap["h"], ident=snap["ident"],
+                        a=snap["a"], du=snap["du"])
+        self.t, self.steps = float(snap["t"]), int(snap["step"])
+        self.dt, self.h_max = float(snap["dt"]), float(snap["h_max"])
+
+    def count_pairs(self):
+        """Ordered pairs (i, j != i) inside the support, reals and ghosts, at the current state."""
+        out = ti.field(ti.i32, shape=self.n)
+        self.passes.count_pairs(self.reals, self.ghosts, out)
+        return int(out.to_numpy().astype(np.int64).sum())

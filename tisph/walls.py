@@ -1,0 +1,90 @@
+"""Reflecting walls by mirror ghost particles (spec §8), for boxes in 1D, 2D and 3D.
+
+For each real particle within `radius` (the largest kernel support) of a wall, a ghost sits at the mirrored
+position with the normal velocity reversed and the tangential kept (free slip), and the same m, rho, p, h.
+Edges and corners mirror across every wall involved: each ghost has a per-axis code 0 (none), 1 (lower wall),
+2 (upper wall), and the 3^dim - 1 codes are compile-time combinations. Ghosts never move on their own; they
+are rebuilt from the reals every step. For a real-ghost pair the acoustic u* is 0 (equal p and Z, opposite
+normal velocity): the wall reflects.
+"""
+import itertools
+
+import taichi as ti
+
+
+@ti.data_oriented
+class MirrorWalls:
+    def __init__(self, dim, box_lo, box_hi, walls):
+        self.dim = dim
+        self.lo = [float(v) for v in box_lo]
+        self.hi = [float(v) for v in box_hi]
+        self.walls = tuple(bool(w) for w in walls)
+        self.codes = [code for code in itertools.product((0, 1, 2), repeat=dim)
+                      if any(code) and all(self.walls[d] or code[d] == 0 for d in range(dim))]
+
+    @ti.func
+    def mirror(self, x, flip):
+        """Mirror position x across the walls named by the per-axis codes `flip`."""
+        y = x
+        for d in ti.static(range(self.dim)):
+            if flip[d] == 1:
+                y[d] = 2.0 * self.lo[d] - x[d]
+            elif flip[d] == 2:
+                y[d] = 2.0 * self.hi[d] - x[d]
+        return y
+
+    @ti.func
+    def reflect_velocity(self, v, flip):
+        w = v
+        for d in ti.static(range(self.dim)):
+            if flip[d] != 0:
+                w[d] = -v[d]
+        return w
+
+    @ti.kernel
+    def generate(self, reals: ti.template(), ghosts: ti.template(), radius: float) -> ti.i32:
+        """Write the ghosts of all reals within `radius` of a wall; returns how many there are (they are
+        stored only up to the capacity; a larger count means: grow and call again). Serial, so the ghost
+        order is deterministic."""
+        ghosts.count[None] = 0
+        ti.loop_config(serialize=True)
+        for i in range(reals.n):
+            xi = reals.x[i]
+            for code in ti.static(self.codes):
+                near = True
+                for d in ti.static(range(self.dim)):
+                    if ti.static(code[d] == 1):
+                        if xi[d] - self.lo[d] >= radius:
+                            near = False
+                    elif ti.static(code[d] == 2):
+                        if self.hi[d] - xi[d] >= radius:
+                            near = False
+                if near:
+                    k = ghosts.count[None]
+                    ghosts.count[None] = k + 1
+                    if k < ghosts.capacity:
+                        flip = ti.Vector(code, dt=ti.i32)
+                        ghosts.src[k] = i
+                        ghosts.flip[k] = flip
+                        ghosts.x[k] = self.mirror(xi, flip)
+        return ghosts.count[None]
+
+    @ti.kernel
+    def fill_geometry(self, reals: ti.template(), ghosts: ti.template(), n: ti.i32):
+        """What the density pass reads of a ghost: position, mass, smoothing length."""
+        for k in range(n):
+            i = ghosts.src[k]
+            ghosts.x[k] = self.mirror(reals.x[i], ghosts.flip[k])
+            ghosts.m[k] = reals.m[i]
+            ghosts.h[k] = reals.h[i]
+
+    @ti.kernel
+    def fill_state(self, reals: ti.template(), ghosts: ti.template(), n: ti.i32):
+        """What the force pass reads of a ghost: the source's velocity (normal reversed), rho, p, c, h."""
+        for k in range(n):
+            i = ghosts.src[k]
+            ghosts.v[k] = self.reflect_velocity(reals.v[i], ghosts.flip[k])
+            ghosts.rho[k] = reals.rho[i]
+            ghosts.p[k] = reals.p[i]
+            ghosts.c[k] = reals.c[i]
+            ghosts.h[k] = reals.h[i]
