@@ -29,15 +29,12 @@ class Leapfrog:
             r.v[i] = r.v_half[i] + 0.5 * dt * r.a[i]
             r.u[i] = r.u_half[i] + 0.5 * dt * r.du[i]
 
-    @ti.kernel
-    def cfl_dt(self, r: ti.template(), cfl: float) -> float:
-        """C_cfl min_i h_i / v_sig,i, with v_sig,i = max_j v_sig,ij from the force pass (inf if no pair)."""
-        dt = ti.math.inf
-        for i in range(r.n):
-            vs = r.vsig[i]
-            if vs > 0.0 or vs != vs:  # NaN propagates, so a broken state cannot pass as a large dt
-                ti.atomic_min(dt, cfl * r.h[i] / vs)
-        return dt
+    @ti.func
+    def cfl_dt_i(self, r: ti.template(), i, cfl):
+        """C_cfl h_i / v_sig,i, with v_sig,i = max_j v_sig,ij from the force pass (inf if no pair; NaN
+        propagates, so a broken state cannot pass as a large dt)."""
+        vs = r.vsig[i]
+        return ti.select((vs > 0.0) | (vs != vs), cfl * r.h[i] / vs, ti.math.inf)
 
 
 INTEGRATORS = {Leapfrog.name: Leapfrog}

@@ -20,6 +20,7 @@ def _vec(dim):
 class RealParticles:
     """The evolved particles. `permuted` lists the fields that carry state across steps; they are gathered
     into cell order every step with one generic kernel (no hand-kept copy list per field)."""
+    is_ghost = False
 
     def __init__(self, dim, n):
         self.dim, self.n = dim, n
@@ -77,6 +78,7 @@ class RealParticles:
 class GhostParticles:
     """Mirror images of real particles near walls (spec §8). `src` is the real particle (current memory
     index) and `flip` the per-axis mirror code: 0 none, 1 across the lower wall, 2 across the upper wall."""
+    is_ghost = True
 
     def __init__(self, dim, capacity):
         self.dim, self.capacity = dim, capacity

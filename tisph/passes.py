@@ -43,10 +43,20 @@ class Passes:
             reals.c[i] = self.eos.sound_speed(rho, p)
 
     @ti.kernel
-    def update_h(self, reals: ti.template()):
-        """Adaptive smoothing length (spec §1): h_i = eta_h (m_i / rho_i)^(1/dim), from the latest density."""
+    def finish_step(self, reals: ti.template(), integrator: ti.template(), cfl: float,
+                    h_max: ti.template()) -> float:
+        """After the force pass: the next CFL time step (returned), then, for adaptive h (spec §1),
+        h_i = eta_h (m_i / rho_i)^(1/dim) from the latest summation density and its maximum into h_max."""
+        dt = ti.math.inf
         for i in range(reals.n):
-            reals.h[i] = self.eta_h * ti.pow(reals.m[i] / reals.rho[i], 1.0 / self.dim)
+            ti.atomic_min(dt, integrator.cfl_dt_i(reals, i, cfl))
+        if ti.static(self.adaptive_h):
+            h_max[None] = 0.0
+            for i in range(reals.n):
+                h = self.eta_h * ti.pow(reals.m[i] / reals.rho[i], 1.0 / self.dim)
+                reals.h[i] = h
+                ti.atomic_max(h_max[None], h)
+        return dt
 
     # ------------------------------------------------------------------ forces, eqs. (2)-(3) or (17)-(18)
     @ti.func

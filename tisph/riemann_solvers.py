@@ -8,20 +8,18 @@ import taichi as ti
 
 
 @ti.func
+def contact_velocity(p_l, u_l, z_l, p_r, u_r, z_r):
+    """Spec §4, u* alone (paper eq. 7 as corrected): (Z_L u_L + Z_R u_R + p_L - p_R) / (Z_L + Z_R)."""
+    return (z_l * u_l + z_r * u_r + p_l - p_r) / (z_l + z_r)
+
+
+@ti.func
 def acoustic_star(p_l, u_l, z_l, p_r, u_r, z_r):
     """Spec §4 (paper eqs. 6-7 corrected): the linearised (acoustic) star state.
     p* = (Z_R p_L + Z_L p_R + Z_L Z_R (u_L - u_R)) / (Z_L + Z_R)
     u* = (Z_L u_L + Z_R u_R + p_L - p_R) / (Z_L + Z_R)"""
-    inv = 1.0 / (z_l + z_r)
-    p_star = (z_r * p_l + z_l * p_r + z_l * z_r * (u_l - u_r)) * inv
-    u_star = (z_l * u_l + z_r * u_r + p_l - p_r) * inv
-    return p_star, u_star
-
-
-@ti.func
-def contact_velocity(p_l, u_l, z_l, p_r, u_r, z_r):
-    """Spec §4, u* alone (paper eq. 7 as corrected): (Z_L u_L + Z_R u_R + p_L - p_R) / (Z_L + Z_R)."""
-    return (z_l * u_l + z_r * u_r + p_l - p_r) / (z_l + z_r)
+    p_star = (z_r * p_l + z_l * p_r + z_l * z_r * (u_l - u_r)) / (z_l + z_r)
+    return p_star, contact_velocity(p_l, u_l, z_l, p_r, u_r, z_r)
 
 
 @ti.func

@@ -33,6 +33,7 @@ class Simulation:
         self.reals.load(x=st["x"], v=st["v"], m=st["m"], u=st["u"], h=st["h"])
         self.adaptive = cfg.h_mode == "adaptive"
         self.h_max = float(st["h"].max())
+        self._h_max = ti.field(float, shape=())
         radius = self.kernel.support * self.h_max
         # adaptive h may shrink under compression: allocate cells for half the smallest initial support,
         # capped near the particle count (past the cap the cells grow wider: slower, never wrong)
@@ -80,10 +81,11 @@ class Simulation:
         self.passes.force(self.reals, self.ghosts)
 
     def _after_forces(self):
-        self.dt = self.integrator.cfl_dt(self.reals, self.cfg.cfl)
-        if self.adaptive:  # spec §1: once per step from the latest summation density, used from the next
-            self.passes.update_h(self.reals)
-            self.h_max = float(self.reals.h.to_numpy().max())
+        # adaptive h (spec §1): updated once per step from the latest summation density, used from the
+        # next step on, so the neighbour grid built for h_max stays valid through a step
+        self.dt = self.passes.finish_step(self.reals, self.integrator, self.cfg.cfl, self._h_max)
+        if self.adaptive:
+            self.h_max = float(self._h_max[None])
 
     def _prime(self):
         self._neighbours()

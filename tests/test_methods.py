@@ -1,0 +1,154 @@
+"""Pair physics of every method (spec §3-7): antisymmetry, conservation rates, acoustic solver signs."""
+import numpy as np
+import pytest
+import taichi as ti
+
+from tisph.methods import METHODS
+from tisph.methods.base import monaghan_phi, unit_towards_j
+from tisph.riemann_solvers import acoustic_star, contact_velocity, split_star_pressure
+from tisph.simulation import Simulation
+from tests.conftest import random_box_state
+
+
+def _rates(sim):
+    d = sim.reals.to_numpy(("m", "v", "a", "du"))
+    m, v, a, du = d["m"], d["v"], d["a"], d["du"]
+    mom = (m[:, None] * a).sum(axis=0)
+    mom_scale = (m[:, None] * np.abs(a)).sum()
+    power = m * ((v * a).sum(axis=1) + du)
+    en_scale = (m * (np.abs((v * a).sum(axis=1)) + np.abs(du))).sum()
+    return np.abs(mom).max() / mom_scale, abs(power.sum()) / en_scale
+
+
+@pytest.mark.parametrize("method", list(METHODS))
+@pytest.mark.parametrize("dim,n_side", [(2, 16), (3, 7)])
+def test_conservation_rates(cpu64, method, dim, n_side):
+    # Given random particles (density, pressure, velocity, h all varying) with no walls,
+    cfg, state = random_box_state(dim, n_side, seed=10 + dim, h_spread=0.3, method=method)
+    # When the force pass runs once,
+    sim = Simulation(cfg, state)
+    mom, energy = _rates(sim)
+    # Then total momentum rate is 0 to round-off (relative to sum m|a|; f64 sums of ~1e3 terms: 1e-13),
+    assert mom < 1e-13
+    # and the total energy rate is 0 to round-off for the conservative methods, while riemann-paper's
+    # per-axis projection (spec §6) leaves a clearly non-zero energy rate in 2D and 3D.
+    if METHODS[method].conserves_energy:
+        assert energy < 1e-13
+    else:
+        assert energy > 1e-3
+
+
+@pytest.mark.parametrize("method", list(METHODS))
+def test_pair_force_antisymmetric(cpu64, method):
+    # Given two particles with different states, When their forces are evaluated,
+    # Then m_1 a_1 = -m_2 a_2 (Newton's third law pairwise; round-off 1e-15 relative).
+    from tisph.config import SimConfig
+    from tisph.scene import InitialState
+    cfg = SimConfig(dim=2, box_lo=(0, 0), box_hi=(1, 1), walls=(False, False), method=method)
+    st = InitialState(x=np.array([[0.50, 0.50], [0.52, 0.47]]), v=np.array([[0.3, -0.1], [-0.2, 0.4]]),
+                      m=np.array([1e-3, 2e-3]), rho=np.array([1.0, 2.0]), p=np.array([1.0, 0.3]),
+                      h=np.array([0.02, 0.025]))
+    sim = Simulation(cfg, st)
+    d = sim.reals.to_numpy(("m", "a"))
+    f = d["m"][:, None] * d["a"]
+    assert np.abs(f[0]).max() > 0
+    assert np.allclose(f[0], -f[1], rtol=0, atol=1e-15 * np.abs(f).max())
+
+
+@ti.kernel
+def _acoustic(out: ti.template(), p_l: float, u_l: float, z_l: float, p_r: float, u_r: float, z_r: float):
+    ps, us = acoustic_star(p_l, u_l, z_l, p_r, u_r, z_r)
+    out[0] = ps
+    out[1] = us
+    out[2] = contact_velocity(p_l, u_l, z_l, p_r, u_r, z_r)
+
+
+def test_acoustic_solver_signs(cpu64):
+    out = ti.field(float, shape=3)
+
+    def star(*a):
+        _acoustic(out, *a)
+        return out.to_numpy()
+
+    # Given equal pressures and impedances: approaching states (u_L > u_R) raise p*, receding lower it
+    assert star(1.0, 0.5, 2.0, 1.0, -0.5, 2.0)[0] > 1.0
+    assert star(1.0, -0.5, 2.0, 1.0, 0.5, 2.0)[0] < 1.0
+    # p_L > p_R at rest pushes the contact towards +e (from L to R), and the reverse
+    assert star(2.0, 0.0, 1.0, 1.0, 0.0, 1.0)[1] > 0
+    assert star(1.0, 0.0, 1.0, 2.0, 0.0, 1.0)[1] < 0
+    # the value: equal Z, p = (1+1)/2 + Z(u_L - u_R)/2 = 1 + 1 = 2; u* = (u_L+u_R)/2 + (p_L-p_R)/(2Z)
+    assert np.allclose(star(1.0, 0.5, 2.0, 1.0, -0.5, 2.0)[:2], [2.0, 0.0], rtol=1e-15)
+    s = star(3.0, 0.2, 1.5, 1.0, 0.1, 1.5)
+    assert np.isclose(s[1], 0.15 + 2.0 / 3.0, rtol=1e-15) and s[1] == s[2]
+
+
+@ti.kernel
+def _viscous(out: ti.template(), xi: ti.types.vector(2, float), vi: ti.types.vector(2, float),
+             rho: float, c: float, h: float):
+    x_ij = xi
+    r2 = x_ij.dot(x_ij)
+    phi = monaghan_phi(vi, x_ij, r2, h)
+    z = rho * c
+    p_b = split_star_pressure(1.0, z, 1.0, z, phi) - 1.0  # p*_a = 1 for equal pressures
+    out[0] = 2.0 * p_b / (rho * rho)
+    out[1] = -1.0 * c * ti.min(phi, 0.0) / rho  # Monaghan Pi, alpha = 1, beta = 0 (spec §3)
+
+
+def test_equal_states_viscous_part_is_monaghan(cpu64):
+    # Given equal states on both sides and an approaching pair, Then 2 p*_b/rho^2 = Pi(alpha=1, beta=0)
+    # (spec §5; identical algebra, so equality to 1e-14 relative)
+    out = ti.field(float, shape=2)
+    rng = np.random.default_rng(4)
+    for _ in range(20):
+        x = rng.normal(size=2) * 0.01
+        v = -x * rng.uniform(1, 50)  # v_ij . x_ij < 0: approaching
+        _viscous(out, x, v, rng.uniform(0.2, 3), rng.uniform(0.5, 2), 0.02)
+        a, b = out.to_numpy()
+        assert b > 0 and np.isclose(a, b, rtol=1e-14, atol=0)
+    _viscous(out, np.array([0.01, 0.0]), np.array([1.0, 0.0]), 1.0, 1.0, 0.02)  # receding: both 0
+    assert np.all(out.to_numpy() == 0.0)
+
+
+@ti.data_oriented
+class GhostContactProbe:
+    """max over pairs of a real particle and its own mirror ghosts (faces, edges, corners) inside the support
+    of |u*| (spec §4 with i as L, e = e_ij)."""
+
+    def __init__(self, sim):
+        self.sim = sim
+        self.out = ti.field(float, shape=sim.n)
+        self.npairs = ti.field(ti.i32, shape=sim.n)
+
+    @ti.func
+    def hook(self, si: ti.template(), src: ti.template(), j, acc: ti.template()):
+        if ti.static(src.is_ghost):
+            sj = self.sim.passes.load(src, j)
+            x_ij = si.x - sj.x
+            r2 = x_ij.dot(x_ij)
+            rs = self.sim.kernel.support * 0.5 * (si.h + sj.h)
+            if r2 < rs * rs and src.src[j] == acc.i:  # i and its own mirror image(s)
+                e = unit_towards_j(x_ij, r2)
+                u = contact_velocity(si.p, si.v.dot(e), si.rho * si.c, sj.p, sj.v.dot(e), sj.rho * sj.c)
+                acc.u = ti.max(acc.u, ti.abs(u))
+                acc.n += 1
+
+    @ti.kernel
+    def run(self, reals: ti.template(), ghosts: ti.template()):
+        for i in range(reals.n):
+            si = self.sim.passes.load(reals, i)
+            acc = ti.Struct(u=0.0, n=0, i=i)
+            self.sim.grid.for_each_neighbour(si.x, reals, ghosts, self.hook, si, acc)
+            self.out[i] = acc.u
+            self.npairs[i] = acc.n
+
+
+@pytest.mark.parametrize("dim,n_side", [(1, 40), (2, 12), (3, 6)])
+def test_real_ghost_pair_has_zero_contact_velocity(cpu64, dim, n_side):
+    # Given particles moving in all directions in a walled box (faces, edges and corners),
+    cfg, state = random_box_state(dim, n_side, seed=7, walls=True)
+    sim = Simulation(cfg, state)
+    probe = GhostContactProbe(sim)
+    probe.run(sim.reals, sim.ghosts)
+    # Then every pair of a particle and its own mirror image has u* = 0 (the wall reflects), to round-off of |v| ~ 0.5
+    assert probe.npairs.to_numpy().sum() > 0
+    assert probe.out.to_numpy().max() < 1e-14

@@ -1,0 +1,92 @@
+"""Grid neighbour search and mirror walls against brute force in 1D, 2D and 3D (style.md §3.3, spec §8)."""
+import itertools
+
+import numpy as np
+import pytest
+import taichi as ti
+
+from tisph.simulation import Simulation
+from tests.conftest import random_box_state
+
+
+@ti.data_oriented
+class NeighbourProbe:
+    """Per particle i: the number of neighbours j != i inside the pair support and the sum of their
+    positions, over reals and ghosts, through the production neighbour loop."""
+
+    def __init__(self, sim):
+        self.sim, self.dim = sim, sim.dim
+        self.count = ti.field(ti.i32, shape=sim.n)
+        self.xsum = ti.Vector.field(sim.dim, float, shape=sim.n)
+
+    @ti.func
+    def hook(self, si: ti.template(), src: ti.template(), j, acc: ti.template()):
+        d = si.x - src.x[j]
+        r2 = d.dot(d)
+        rs = self.sim.kernel.support * 0.5 * (si.h + src.h[j])
+        if r2 < rs * rs and r2 > 0.0:
+            acc.n += 1
+            acc.xs += src.x[j]
+
+    @ti.kernel
+    def run(self, reals: ti.template(), ghosts: ti.template()):
+        for i in range(reals.n):
+            si = self.sim.passes.view(x=reals.x[i], h=reals.h[i])
+            acc = ti.Struct(n=0, xs=ti.Vector.zero(float, self.dim))
+            self.sim.grid.for_each_neighbour(si.x, reals, ghosts, self.hook, si, acc)
+            self.count[i] = acc.n
+            self.xsum[i] = acc.xs
+
+
+def brute_force(x, h, support, walls_lo, walls_hi):
+    """All mirror images (3^dim per particle) of all particles, O(N^2) distance test."""
+    n, dim = x.shape
+    images, img_h = [x], [h]
+    for code in itertools.product((0, 1, 2), repeat=dim):
+        if not any(code):
+            continue
+        y = x.copy()
+        for d, c in enumerate(code):
+            if c == 1:
+                y[:, d] = 2 * walls_lo[d] - x[:, d]
+            elif c == 2:
+                y[:, d] = 2 * walls_hi[d] - x[:, d]
+        images.append(y)
+        img_h.append(h)
+    pts, hp = np.concatenate(images), np.concatenate(img_h)
+    d2 = ((x[:, None, :] - pts[None, :, :]) ** 2).sum(axis=2)
+    rs = support * 0.5 * (h[:, None] + hp[None, :])
+    mask = (d2 < rs * rs) & (d2 > 0)
+    return mask.sum(axis=1), mask.astype(float) @ pts
+
+
+@pytest.mark.parametrize("dim,n_side", [(1, 60), (2, 14), (3, 7)])
+@pytest.mark.parametrize("walls", [False, True])
+def test_neighbours_equal_brute_force(cpu64, dim, n_side, walls):
+    # Given jittered particles with smoothing lengths varying by +-40 % (so pair supports differ) in a box,
+    cfg, state = random_box_state(dim, n_side, seed=dim, walls=walls, h_spread=0.4)
+    sim = Simulation(cfg, state)
+    # When the production loop visits neighbours (after the cell sort and ghost build of a step),
+    probe = NeighbourProbe(sim)
+    probe.run(sim.reals, sim.ghosts)
+    ident = sim.reals.ident.to_numpy()
+    x = sim.reals.x.to_numpy()
+    h = sim.reals.h.to_numpy()
+    lo, hi = (cfg.box_lo, cfg.box_hi) if walls else ((-1e9,) * dim, (1e9,) * dim)
+    cnt, xs = brute_force(x, h, sim.kernel.support, lo, hi)
+    # Then every particle has exactly the brute-force neighbour set: same count, same position sum
+    # (the sum differs only by summation order: 1e-12 of the sum's magnitude)
+    assert np.array_equal(probe.count.to_numpy(), cnt)
+    assert np.allclose(probe.xsum.to_numpy(), xs, rtol=0, atol=1e-12 * max(1.0, np.abs(xs).max()))
+    # and the cell sort is a permutation of the scene's particles
+    assert np.array_equal(np.sort(ident), np.arange(len(ident)))
+
+
+def test_sort_is_cell_order_and_deterministic(cpu64):
+    # Given the same state twice, When both are sorted, Then the memory order is identical and the cells
+    # are non-decreasing in memory (particles of a cell are contiguous)
+    cfg, state = random_box_state(2, 20, seed=3, walls=True)
+    a, b = Simulation(cfg, state), Simulation(cfg, state)
+    assert np.array_equal(a.reals.ident.to_numpy(), b.reals.ident.to_numpy())
+    cells = a.grid.cell.to_numpy()[a.grid.order.to_numpy()]
+    assert np.all(np.diff(cells) >= 0)
