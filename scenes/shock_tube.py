@@ -59,5 +59,10 @@ def exact(cfg, x, t):
     return ExactRiemann(LEFT, RIGHT, cfg.gamma, x0=0.0).sample(np.asarray(x).ravel(), t)
 
 
-def star_state(cfg):
+def exact_solver(cfg):
+    """The exact Riemann solution object (star state, wave positions)."""
     return ExactRiemann(LEFT, RIGHT, cfg.gamma, x0=0.0)
+
+
+L1_WINDOW = (-0.4, 0.4)  # problems.md §4: excludes the tube ends
+REPORT = "tube"  # tisph.reports: figures 1-3 and the metrics table

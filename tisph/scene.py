@@ -72,6 +72,13 @@ class Scene:
     exact: object = None
     module: object = None
 
+    def resolve(self, overrides=()):
+        """The scene's CONFIG with `key=value` overrides applied, then the scene's own `configure(cfg)`
+        hook if it has one (e.g. a geometry option that sets the box)."""
+        cfg = self.config.with_overrides(overrides)
+        hook = getattr(self.module, "configure", None)
+        return hook(cfg) if hook is not None else cfg
+
 
 def load_scene(path):
     """Import a scene file by path (importlib, as jax-sph does) and read its explicit names."""

@@ -1,0 +1,93 @@
+"""Sealed-box implosion of Hui, Li & Li (1999), 2D, reflecting walls (the paper's §4.2, figures 5-8).
+
+Canonical quarter box [0, 0.3]^2 (Liska & Wendroff 2003, §4.7): rho = 1, p = 1 where x + y > 0.15, rho = 0.125,
+p = 0.14 elsewhere, v = 0, gamma = 1.4, walls on all four sides. `geometry=full` runs the paper's box
+[0, 0.6]^2 with the low state inside the diamond |x - 0.3| + |y - 0.3| < 0.15 (each quadrant of it is the
+canonical problem). Cell-centred square lattice of n x n particles (2n x 2n for the full box), symmetric
+under x <-> y; n must be odd so that no particle sits on the diaphragm x + y = 0.15 (an even n is raised by
+one, and meta.json records the n used). Constant h = h_factor dx. The shock runs into the corner, reflects,
+and drives a jet along the diagonal; the flow stays symmetric about x = y.
+Default (n = 81, 3 methods, t_end = 0.6, 30 frames) runs in a few minutes on 2 cores:
+    python -m tisph scenes/implosion.py
+Canonical end time:  python -m tisph scenes/implosion.py --t-end 2.5
+"""
+import numpy as np
+
+from tisph.config import SimConfig
+
+# ---------------------------------------------------------------- configuration
+CONFIG = SimConfig(
+    dim=2, box_lo=(0.0, 0.0), box_hi=(0.3, 0.3), walls=(True, True), gamma=1.4,
+    method="riemann", methods=("classic", "riemann", "riemann-paper"), kernel="gaussian",
+    h_mode="constant", n=81, t_end=0.6, frames=30, cfl=0.3,
+    options=dict(
+        geometry="quarter",    # quarter: [0, 0.3]^2 (canonical, default) | full: [0, 0.6]^2 with the diamond
+        h_factor=1.3,          # h = h_factor * dx (constant)
+        stills="0.2,0.4,0.6",  # times of the PNG stills and of the paper's figures (must be frame times)
+        p_range="0.1,1.1",     # colour limits of pressure frames (fixed per run, so frames compare)
+        rho_range="0.1,1.6",   # colour limits of density frames
+        res=320,               # frame resolution in pixels per side
+    ),
+)
+REPORT = "implosion"
+HIGH = (1.0, 0.0, 1.0)     # rho, v, p outside the diamond
+LOW = (0.125, 0.0, 0.14)   # inside
+GEOMETRIES = ("quarter", "full")
+
+
+def geometry(cfg):
+    """(box_lo, box_hi, particles per side) of the chosen geometry."""
+    from tisph.errors import ConfigError
+    g = cfg.options["geometry"]
+    if g not in GEOMETRIES:
+        raise ConfigError(f"unknown geometry {g!r}; choose one of {', '.join(GEOMETRIES)}")
+    n = cfg.n + (cfg.n + 1) % 2  # odd: no particle on the diaphragm
+    return ((0.0, 0.0), (0.3, 0.3), n) if g == "quarter" else ((0.0, 0.0), (0.6, 0.6), 2 * n)
+
+
+def configure(cfg):
+    """The run config after scene options are applied (the box follows the geometry)."""
+    import dataclasses
+    lo, hi, _ = geometry(cfg)
+    return dataclasses.replace(cfg, box_lo=lo, box_hi=hi)
+
+
+# ---------------------------------------------------------------- initial state
+def initial_state(cfg):
+    from tisph.scene import InitialState
+    lo, hi, n_side = geometry(cfg)
+    dx = (hi[0] - lo[0]) / n_side
+    ax = lo[0] + (np.arange(n_side) + 0.5) * dx
+    xx, yy = np.meshgrid(ax, ax, indexing="ij")
+    x = np.stack([xx.ravel(), yy.ravel()], axis=1)
+    low = inside_diamond(cfg, x)
+    rho = np.where(low, LOW[0], HIGH[0])
+    p = np.where(low, LOW[2], HIGH[2])
+    n = len(x)
+    return InitialState(x=x, v=np.zeros((n, 2)), m=rho * dx * dx, rho=rho, p=p,
+                        h=np.full(n, cfg.options["h_factor"] * dx))
+
+
+def inside_diamond(cfg, x):
+    if cfg.options["geometry"] == "quarter":
+        return x[:, 0] + x[:, 1] < 0.15
+    return np.abs(x[:, 0] - 0.3) + np.abs(x[:, 1] - 0.3) < 0.15
+
+
+# ---------------------------------------------------------------- analysis
+def symmetry_error(state):
+    """problems.md §4: max_i |q_i - q(mirror of i across x = y)| / max|q|, the larger over p and rho."""
+    from tisph.analysis.metrics import symmetry_error as sym
+    return max(sym(state["x"], state["p"]), sym(state["x"], state["rho"]))
+
+
+def exact_diagonal(cfg, s, t):
+    """Before the shock reaches the corner, the flow along the diagonal is the planar Riemann problem of
+    the initial jump. s = distance from the corner (quarter box) or from the centre (full box) along the
+    diagonal; returns (rho, v along +s, p). High state at s > s0 = 0.15/sqrt(2)."""
+    from tisph.analysis.exact_riemann import ExactRiemann
+    s0 = 0.15 / np.sqrt(2.0)
+    # the solver takes left = high state moving towards -s: solve in the mirrored coordinate -s
+    ex = ExactRiemann(HIGH, LOW, cfg.gamma, x0=-s0)
+    rho, v, p = ex.sample(-np.asarray(s), t)
+    return rho, -v, p

@@ -1,0 +1,179 @@
+"""SPH interpolation of a 2D particle field onto a pixel grid (the contour renderer's input).
+
+For a pixel centre x_p the SPH estimate of a field q is the scatter sum (Monaghan 1992, ARA&A 30, 543, eq. 2.4;
+the same sum as sarracen's `interpolate_2d`, Harris & Tricco 2023)
+
+    q(x_p) = sum_j (m_j / rho_j) q_j W(|x_p - x_j|, h_j),
+
+each particle using its own smoothing length h_j. With `normalise=True` it is divided by the Shepard sum
+S(x_p) = sum_j (m_j / rho_j) W(|x_p - x_j|, h_j), which restores a uniform field exactly where the kernel
+sum is deficient: next to walls (no ghosts here) and at the edge of empty regions.
+
+Unlike sarracen's per-particle scatter onto pixels (float atomics), this is a gather: the particles are
+binned by `neighbours.CellGrid` (cell width >= kernel support x max h, counting sort), copied into cell
+order, and every pixel sums over the rows of its 3x3 neighbouring cells. Each pixel writes only itself: no
+atomics, bitwise deterministic (style.md §2.7, §3.3.8). No Python loop runs over particles or pixels.
+
+Pixel (ix, iy) has its centre at box_lo + (i + 1/2) * (box_hi - box_lo) / res; images are (ny, nx) arrays
+with row 0 at the lowest y (matplotlib's origin="lower").
+"""
+import numpy as np
+import taichi as ti
+
+from ..errors import TisphError
+from ..kernels import make_kernel
+from ..neighbours import CellGrid
+
+
+@ti.data_oriented
+class _ParticleSet:
+    """What the pixel gather reads of each particle: x position, vol = m/rho, h smoothing length, q field."""
+
+    def __init__(self, capacity):
+        self.x = ti.Vector.field(2, float)   # position
+        self.vol = ti.field(float)           # m_j / rho_j, the particle's volume
+        self.h = ti.field(float)             # smoothing length
+        self.q = ti.field(float)             # the field being rendered
+        fb = ti.FieldsBuilder()
+        fb.dense(ti.i, capacity).place(self.x, self.vol, self.h, self.q)
+        self._tree = fb.finalize()
+
+    def destroy(self):
+        self._tree.destroy()
+
+
+@ti.data_oriented
+class FieldInterpolator:
+    """Renders particle fields onto a fixed (nx, ny) pixel grid over [box_lo, box_hi] (2D only).
+
+    `n_max` is the initial particle capacity. A later call with more particles reallocates the particle
+    fields and the cell grid (capacity at least doubles, so a growing N costs O(log N) reallocations, each
+    recompiling the three small kernels once); fewer particles reuse the fields. `max_cells` caps the cell
+    grid (default 2 * capacity + 4096); past the cap the cells get wider, which is slower but still exact.
+    """
+
+    def __init__(self, box_lo, box_hi, res, kernel_name="gaussian", n_max=4096, *, max_cells=None):
+        self.box_lo = np.asarray(box_lo, float).reshape(2)
+        self.box_hi = np.asarray(box_hi, float).reshape(2)
+        if not np.all(self.box_hi > self.box_lo):
+            raise TisphError(f"render box needs box_hi > box_lo, got {self.box_lo} .. {self.box_hi}")
+        self.res = (int(res[0]), int(res[1]))
+        nx, ny = self.res
+        if nx < 1 or ny < 1:
+            raise TisphError(f"render resolution must be positive, got {res}")
+        self.kernel = make_kernel(kernel_name, 2)
+        self.dx = (self.box_hi - self.box_lo) / np.array([nx, ny], float)   # pixel size per axis
+        # Python floats of a data_oriented object are compile-time constants of its kernels
+        self._lo0, self._lo1 = float(self.box_lo[0]), float(self.box_lo[1])
+        self._dx0, self._dx1 = float(self.dx[0]), float(self.dx[1])
+        self.image = ti.field(float, shape=(ny, nx))     # sum_j vol_j q_j W_pj
+        self.shepard = ti.field(float, shape=(ny, nx))   # sum_j vol_j W_pj
+        self._max_cells = max_cells
+        self.capacity = 0
+        self._raw = self._sorted = self._grid = None
+        self._allocate(max(int(n_max), 1))
+
+    # ------------------------------------------------------------------ storage
+    def _allocate(self, capacity):
+        if self._raw is not None:
+            self._raw.destroy()
+            self._sorted.destroy()
+        self.capacity = capacity
+        self._raw = _ParticleSet(capacity)      # input order
+        self._sorted = _ParticleSet(capacity)   # cell order (what the pixel gather reads)
+        cells = self._max_cells if self._max_cells is not None else 2 * capacity + 4096
+        # CellGrid's own cell/order arrays are sized `capacity`; its int fields cannot be freed, but the
+        # capacity doubles, so all grids together hold at most twice the final size.
+        self._grid = CellGrid(2, self.box_lo, self.box_hi, capacity, cells)
+
+    def _columns(self, n, x, m, rho, h, q):
+        x = np.asarray(x, float)
+        if x.ndim != 2 or x.shape[1] != 2:
+            raise TisphError(f"positions must have shape (N, 2), got {x.shape}")
+        cols = []
+        for name, a in (("m", m), ("rho", rho), ("h", h), ("q", q)):
+            a = np.asarray(a, float)
+            if a.ndim > 1 or (a.ndim == 1 and len(a) != n):
+                raise TisphError(f"{name} must be a scalar or have shape ({n},), got {a.shape}")
+            cols.append(np.broadcast_to(a, (n,)))
+        m, rho, h, q = cols
+        if not (np.all(rho > 0.0) and np.all(h > 0.0)):
+            raise TisphError("rendering needs rho > 0 and h > 0 for every particle")
+        return x, m / rho, h, q
+
+    def _load(self, n, x, vol, h, q):
+        fp = np.float64 if ti.lang.impl.get_runtime().default_fp == ti.f64 else np.float32
+        cap = self.capacity
+
+        def pad(a, shape):
+            out = np.zeros(shape, fp)
+            out[:n] = a
+            return out
+        self._raw.x.from_numpy(pad(x, (cap, 2)))
+        self._raw.vol.from_numpy(pad(vol, cap))
+        self._raw.h.from_numpy(pad(h, cap))
+        self._raw.q.from_numpy(pad(q, cap))
+
+    # ------------------------------------------------------------------ kernels
+    @ti.kernel
+    def _sort(self, raw: ti.template(), srt: ti.template(), order: ti.template(), n: ti.i32):
+        """srt[k] <- raw[order[k]]: particles in cell order, so each row of cells is a contiguous range."""
+        for k in range(n):
+            j = order[k]
+            srt.x[k] = raw.x[j]
+            srt.vol[k] = raw.vol[j]
+            srt.h[k] = raw.h[j]
+            srt.q[k] = raw.q[j]
+
+    @ti.func
+    def _pixel_hook(self, xp: ti.template(), src: ti.template(), j, acc: ti.template()):
+        """One particle's share of a pixel: acc += vol_j W(|x_p - x_j|, h_j) * (q_j, 1). W is exactly 0
+        beyond the particle's own support, so the candidates from the 3x3 cells need no distance test."""
+        d = xp - src.x[j]
+        wv = src.vol[j] * self.kernel.w(d.dot(d), src.h[j])
+        acc[0] += wv * src.q[j]
+        acc[1] += wv
+
+    @ti.kernel
+    def _gather(self, grid: ti.template(), srt: ti.template()):
+        for iy, ix in self.image:
+            xp = ti.Vector([self._lo0 + (ix + 0.5) * self._dx0, self._lo1 + (iy + 0.5) * self._dx1])
+            acc = ti.Vector([0.0, 0.0])
+            # the grid has no ghosts binned (gstart stays all zero), so passing `srt` twice adds no candidate
+            grid.for_each_neighbour(xp, srt, srt, self._pixel_hook, xp, acc)
+            self.image[iy, ix] = acc[0]
+            self.shepard[iy, ix] = acc[1]
+
+    # ------------------------------------------------------------------ public
+    def interpolate(self, x, m, rho, h, q, normalise=False, *, empty=0.0):
+        """The field q of N particles on the pixel grid, as a float64 array of shape (ny, nx).
+
+        x: (N, 2) positions; m, rho, h, q: (N,) arrays or scalars. normalise=True divides by the Shepard
+        sum; pixels that no particle reaches (Shepard sum exactly 0) then get `empty`. N may change from
+        call to call (see the class docstring)."""
+        x = np.asarray(x, float)
+        n = int(x.shape[0]) if x.ndim == 2 else -1
+        x, vol, h, q = self._columns(n, x, m, rho, h, q)
+        nx, ny = self.res
+        if n == 0:
+            return np.full((ny, nx), empty if normalise else 0.0)
+        if n > self.capacity:
+            self._allocate(max(n, 2 * self.capacity))
+        self._load(n, x, vol, h, q)
+        grid = self._grid
+        grid.set_support(self.kernel.support * float(np.max(h)))
+        grid._bin(self._raw.x, n, grid.cell, grid.count, grid.start, grid.order)
+        self._sort(self._raw, self._sorted, grid.order, n)
+        self._gather(grid, self._sorted)
+        img = self.image.to_numpy().astype(np.float64)
+        if not normalise:
+            return img
+        shep = self.shepard.to_numpy().astype(np.float64)
+        return np.divide(img, shep, out=np.full_like(img, float(empty)), where=shep > 0.0)
+
+    def pixel_centres(self):
+        """(X, Y), each (ny, nx): the coordinates at which `interpolate` evaluates the field."""
+        nx, ny = self.res
+        xs = self.box_lo[0] + (np.arange(nx) + 0.5) * self.dx[0]
+        ys = self.box_lo[1] + (np.arange(ny) + 0.5) * self.dx[1]
+        return np.meshgrid(xs, ys, indexing="xy")

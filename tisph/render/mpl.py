@@ -1,0 +1,162 @@
+"""matplotlib contour frames (the default renderer) and the paper-style figures, drawn headless with Agg.
+
+The only tisph module that imports matplotlib (style rule 11). It uses `Figure` + `FigureCanvasAgg`
+directly, never pyplot, so it changes no global backend and keeps no figure registry.
+
+Every frame of an `MplContourRenderer` has the same pixel size, a multiple of 16 in both directions (even
+for yuv420p, and equal to the macro block that video.Mp4Writer uses, so nothing is rescaled), and the same
+layout: axes spanning exactly the box (walls = picture edges), equal aspect, colour bar at the right.
+"""
+import warnings
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from ..errors import TisphError
+
+_BLOCK = 16  # frame sizes are multiples of this (video.py's macro_block_size)
+
+
+def _round_up(n, k=_BLOCK):
+    return int(-(-int(n) // k) * k)
+
+
+def _fill_box(image, box_lo, box_hi):
+    """Pixel-centre coordinates extended to the box edges (values repeated from the edge pixels), so that
+    filled contours cover the axes exactly from wall to wall. Returns (xs, ys, padded image)."""
+    ny, nx = image.shape
+    dx = (box_hi[0] - box_lo[0]) / nx
+    dy = (box_hi[1] - box_lo[1]) / ny
+    xs = np.concatenate([[box_lo[0]], box_lo[0] + (np.arange(nx) + 0.5) * dx, [box_hi[0]]])
+    ys = np.concatenate([[box_lo[1]], box_lo[1] + (np.arange(ny) + 0.5) * dy, [box_hi[1]]])
+    return xs, ys, np.pad(np.asarray(image, float), 1, mode="edge")
+
+
+def _levels(levels, vmin, vmax):
+    if vmin is None or vmax is None or not np.isfinite([vmin, vmax]).all() or not vmax > vmin:
+        raise TisphError(f"contour colour limits need finite vmin < vmax, got vmin={vmin}, vmax={vmax}")
+    if np.isscalar(levels):
+        return np.linspace(vmin, vmax, int(levels) + 1)
+    return np.asarray(levels, float)
+
+
+def _contours(ax, image, box_lo, box_hi, levels, cmap, lines):
+    """Filled contours (values past the limits take the end colours) and thin contour lines."""
+    xs, ys, img = _fill_box(image, box_lo, box_hi)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # "no contour levels were found" for a flat field is not an error
+        cs = ax.contourf(xs, ys, img, levels=levels, cmap=cmap, extend="both")
+        if lines and len(levels) > 2:
+            ax.contour(xs, ys, img, levels=levels[1:-1], colors="k", linewidths=0.4, alpha=0.6)
+    ax.set_xlim(box_lo[0], box_hi[0])
+    ax.set_ylim(box_lo[1], box_hi[1])
+    ax.set_aspect("equal")
+    return cs
+
+
+class MplContourRenderer:
+    """Contour frames of a 2D field: contourf + contour lines, fixed colour limits, colour bar, title.
+
+    res = (width, height) of the frame in pixels, each rounded up to a multiple of 16. levels: the number
+    of filled bands between vmin and vmax, or explicit level values. The axes keep the box's aspect ratio
+    and are centred in the space left of the colour bar.
+    """
+
+    def __init__(self, box_lo=(0.0, 0.0), box_hi=(1.0, 1.0), res=(640, 512), levels=20, cmap="viridis", *,
+                 dpi=100, lines=True):
+        self.box_lo = np.asarray(box_lo, float).reshape(2)
+        self.box_hi = np.asarray(box_hi, float).reshape(2)
+        self.frame_size = (_round_up(res[0]), _round_up(res[1]))   # (W, H) in pixels
+        self.levels, self.cmap, self.lines, self.dpi = levels, cmap, bool(lines), dpi
+        w, h = self.frame_size
+        self.fig = Figure(figsize=(w / dpi, h / dpi), dpi=dpi)
+        self.canvas = FigureCanvasAgg(self.fig)
+        self.ax, self.cax = self._layout(w, h)
+
+    def _layout(self, w, h):
+        """Fixed axes rectangles (figure fractions), identical for every frame."""
+        left, right, bottom, top = 0.09 * w, 0.80 * w, 0.08 * h, 0.90 * h   # pixels available to the axes
+        ext = self.box_hi - self.box_lo
+        scale = min((right - left) / ext[0], (top - bottom) / ext[1])
+        aw, ah = ext[0] * scale, ext[1] * scale
+        x0, y0 = left + 0.5 * (right - left - aw), bottom + 0.5 * (top - bottom - ah)
+        ax = self.fig.add_axes([x0 / w, y0 / h, aw / w, ah / h])
+        cax = self.fig.add_axes([(x0 + aw + 0.03 * w) / w, y0 / h, 0.03, ah / h])
+        return ax, cax
+
+    def render(self, image2d, *, title="", vmin, vmax, label=""):
+        """The frame for `image2d` ((ny, nx), row 0 at box_lo[1]) as an (H, W, 3) uint8 array."""
+        image = np.asarray(image2d, float)
+        if image.ndim != 2:
+            raise TisphError(f"the contour renderer needs a 2D image, got shape {image.shape}")
+        levels = _levels(self.levels, vmin, vmax)
+        self.ax.clear()
+        self.cax.clear()
+        cs = _contours(self.ax, image, self.box_lo, self.box_hi, levels, self.cmap, self.lines)
+        self.fig.colorbar(cs, cax=self.cax, label=label)
+        self.ax.set_title(title, fontsize=10)
+        self.canvas.draw()
+        rgb = np.asarray(self.canvas.buffer_rgba())[..., :3].copy()
+        w, h = self.frame_size
+        if rgb.shape != (h, w, 3):  # guards the fixed-size promise the MP4 writer relies on
+            raise TisphError(f"matplotlib drew a {rgb.shape[1]}x{rgb.shape[0]} frame instead of {w}x{h}")
+        return rgb
+
+
+def _save(fig, path, dpi):
+    FigureCanvasAgg(fig)
+    fig.savefig(str(path), dpi=dpi)
+    return path
+
+
+def panel_figure(images, path, field_name, vmin, vmax, *, box_lo=(0.0, 0.0), box_hi=(1.0, 1.0), levels=20,
+                 cmap="viridis", panel_inches=3.0, dpi=150):
+    """Side-by-side contour panels saved as PNG: methods as rows, times as columns, one colour bar.
+
+    images: {(method, time): (ny, nx) array}. Methods keep their first-seen order, times are sorted; a
+    missing (method, time) (e.g. a run that failed earlier) is drawn as an empty panel marked "no data"."""
+    methods = list(dict.fromkeys(k[0] for k in images))
+    times = sorted({k[1] for k in images})
+    lv = _levels(levels, vmin, vmax)
+    box_lo, box_hi = np.asarray(box_lo, float), np.asarray(box_hi, float)
+    aspect = (box_hi[1] - box_lo[1]) / (box_hi[0] - box_lo[0])
+    fig = Figure(figsize=(panel_inches * len(times) + 1.2, panel_inches * aspect * len(methods) + 0.6))
+    axes = fig.subplots(len(methods), len(times), squeeze=False, sharex=True, sharey=True)
+    cs = None
+    for r, method in enumerate(methods):
+        for c, t in enumerate(times):
+            ax = axes[r, c]
+            if (method, t) in images:
+                cs = _contours(ax, images[(method, t)], box_lo, box_hi, lv, cmap, True)
+            else:
+                ax.text(0.5, 0.5, "no data", ha="center", va="center", transform=ax.transAxes)
+                ax.set_aspect("equal")
+            ax.set_title(f"{method}, t = {t:g}", fontsize=9)
+    if cs is not None:
+        fig.colorbar(cs, ax=axes, label=field_name, shrink=0.9)
+    return _save(fig, path, dpi)
+
+
+def profile_figure(curves, path, ylabel, *, xlabel="s", exact=None, dpi=150, panel_inches=(4.0, 3.0)):
+    """Line profiles saved as PNG: one panel per time, one line per method.
+
+    curves: {(method, time): (s, q)} with s the position along the profile line. exact: optional
+    {time: (s, q)} drawn as a black reference line in the matching panel."""
+    methods = list(dict.fromkeys(k[0] for k in curves))
+    times = sorted({k[1] for k in curves} | set(exact or {}))
+    fig = Figure(figsize=(panel_inches[0] * len(times), panel_inches[1]), layout="constrained")
+    axes = fig.subplots(1, len(times), squeeze=False, sharey=True)[0]
+    for ax, t in zip(axes, times):
+        if exact and t in exact:
+            ax.plot(*exact[t], color="k", lw=1.0, label="exact")
+        for method in methods:
+            if (method, t) in curves:
+                s, q = curves[(method, t)]
+                ax.plot(s, q, lw=1.0, marker=".", ms=2, label=method)
+        ax.set_title(f"t = {t:g}", fontsize=9)
+        ax.set_xlabel(xlabel)
+        ax.grid(alpha=0.3)
+    axes[0].set_ylabel(ylabel)
+    axes[0].legend(fontsize=8)
+    return _save(fig, path, dpi)
