@@ -121,7 +121,8 @@ def panel_figure(images, path, field_name, vmin, vmax, *, box_lo=(0.0, 0.0), box
     lv = _levels(levels, vmin, vmax)
     box_lo, box_hi = np.asarray(box_lo, float), np.asarray(box_hi, float)
     aspect = (box_hi[1] - box_lo[1]) / (box_hi[0] - box_lo[0])
-    fig = Figure(figsize=(panel_inches * len(times) + 1.2, panel_inches * aspect * len(methods) + 0.6))
+    fig = Figure(figsize=(panel_inches * len(times) + 1.2, panel_inches * aspect * len(methods) + 0.6),
+                 layout="constrained")
     axes = fig.subplots(len(methods), len(times), squeeze=False, sharex=True, sharey=True)
     cs = None
     for r, method in enumerate(methods):
@@ -150,10 +151,10 @@ def profile_figure(curves, path, ylabel, *, xlabel="s", exact=None, dpi=150, pan
     for ax, t in zip(axes, times):
         if exact and t in exact:
             ax.plot(*exact[t], color="k", lw=1.0, label="exact")
-        for method in methods:
+        for i, method in enumerate(methods):   # one colour per method in every panel
             if (method, t) in curves:
                 s, q = curves[(method, t)]
-                ax.plot(s, q, lw=1.0, marker=".", ms=2, label=method)
+                ax.plot(s, q, color=f"C{i}", lw=1.0, marker=".", ms=2, label=method)
         ax.set_title(f"t = {t:g}", fontsize=9)
         ax.set_xlabel(xlabel)
         ax.grid(alpha=0.3)
