@@ -87,6 +87,16 @@ def loadavg():
         return float(f.read().split()[0])
 
 
+def wait_quiet(threshold, max_wait):
+    """Sample others' load in 1 s windows until one is below `threshold` or `max_wait` s have passed."""
+    t0 = time.perf_counter()
+    while True:
+        probe = LoadProbe().start()
+        time.sleep(1.0)
+        if probe.stop() < threshold or time.perf_counter() - t0 >= max_wait:
+            return time.perf_counter() - t0
+
+
 # ---------------------------------------------------------------------------------------------- the setup
 def make_state(n_target, walls, seed=12345, jitter=0.2, hfac=1.3):
     from tisph.config import SimConfig
@@ -140,7 +150,8 @@ def run_one(a):
     """One configuration in this (fresh) process; prints one JSON line."""
     t_start = time.perf_counter()
     from tisph import backend
-    info = backend.init("cpu", a.fp, threads=a.threads)
+    fm = {"default": None, "on": True, "off": False}[a.fast_math]
+    info = backend.init("cpu", a.fp, threads=a.threads, fast_math=fm)
     import taichi as ti
     import tisph
     from tisph.simulation import Simulation
@@ -163,7 +174,7 @@ def run_one(a):
                h_over_dx=1.3, arch=info["arch"], taichi=info["taichi"], fast_math=bool(cfg.fast_math),
                offline_cache=bool(cfg.offline_cache), tisph_path=str(Path(tisph.__file__).parent))
     if a.compile_only:
-        row.update(t_sim_init_s=t_sim_init, t_warm_steps_s=warm)
+        row.update(t_sim_init_s=t_sim_init, t_warm_steps_s=warm, pairs=int(sim.count_pairs()))
         print(json.dumps(row), flush=True)
         return
     t0 = time.perf_counter()
@@ -239,7 +250,10 @@ def ir_scan(folder, fp):
                  or c.startswith(("llvm.exp", "llvm.pow", "llvm.log"))]
         rec = {f"<{w}>": text.count(f"<{w}>") for w in WIDE[fp]}
         rec.update(
-            loop_isvectorized=len(re.findall(r'"llvm\.loop\.isvectorized", i32 1', text)),
+            # one "vector.body" block per loop that LLVM's loop vectoriser widened (the metadata node
+            # llvm.loop.isvectorized is shared between loops, so it is no count)
+            vector_loops=len(re.findall(r"^vector\.body\d*:", text, flags=re.M)),
+            loops=len(re.findall(r"!llvm\.loop !", text)),
             vector_reduce=len(re.findall(r"@llvm\.vector\.reduce\.\w+\.v\d+", text)) // 2 or
             len(re.findall(r"llvm\.vector\.reduce", text)),
             vector_fdiv=len(re.findall(r"fdiv (?:fast |reassoc |nnan |ninf |nsz |arcp |contract |afn )*<\d+ x",
@@ -249,7 +263,7 @@ def ir_scan(folder, fp):
             fast_flags=bool(re.search(r"fadd (?:fast|reassoc)", text)),
             external_calls=calls, file=path.name, lines=text.count("\n"))
         widest = [w for w in WIDE[fp][1:] if rec[f"<{w}>"] > 0]
-        rec["vectorised"] = bool(rec["loop_isvectorized"] > 0 and widest)
+        rec["vectorised"] = bool(rec["vector_loops"] > 0 and widest)
         out[name] = rec
     return out
 
@@ -282,7 +296,7 @@ def run_ir(a):
     for r in rows:
         ws = WIDE[r["fp"]]
         print(f"| {r['fp']} | {r['method']} | {r['kernel']} | {'yes' if r['vectorised'] else 'no'} "
-              f"({r['loop_isvectorized']}) | " + " | ".join(f"{ws[i]}: {r[f'<{ws[i]}>']}" for i in range(3))
+              f"({r['vector_loops']} of {r['loops']} loops) | " + " | ".join(f"{ws[i]}: {r[f'<{ws[i]}>']}" for i in range(3))
               + f" | {r['vector_fdiv']} | {r['scalar_fdiv']} | {'yes' if r['fast_flags'] else 'no'} | "
               f"{', '.join(r['external_calls']) or '-'} |")
     return rows
@@ -314,6 +328,11 @@ def main(argv=None):
     p.add_argument("--walls", default="no", choices=["no", "yes", "both"], help="mirror walls on all 4 sides")
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--reps", type=int, default=0, help="timed repetitions (0: 5-20 by N)")
+    p.add_argument("--fast-math", default="default", choices=["default", "on", "off"],
+                   help="backend.init fast_math (default: off for f64, on for f32, as tisph runs)")
+    p.add_argument("--quiet-wait", type=float, default=30.0,
+                   help="before each configuration wait up to this many seconds for others' load < --quiet")
+    p.add_argument("--quiet", type=float, default=0.15, help="others' load (fraction of all cores) counted quiet")
     p.add_argument("--cold", action="store_true", help="TI_OFFLINE_CACHE=0 in the children (cold compile times)")
     p.add_argument("--ir", action="store_true", help="only the LLVM IR vectorisation check (small N)")
     p.add_argument("--keep-ir", default=None, help="(--ir) copy the density/force .ll files into this folder")
@@ -347,7 +366,8 @@ def main(argv=None):
                 for w in walls:
                     cmd = [sys.executable, str(Path(__file__).resolve()), "--one", "--n", str(n), "--fp", fp,
                            "--methods", method, "--walls", "yes" if w else "no", "--threads", str(a.threads),
-                           "--reps", str(a.reps)]
+                           "--reps", str(a.reps), "--fast-math", a.fast_math]
+                    waited = wait_quiet(a.quiet, a.quiet_wait)
                     t0 = time.perf_counter()
                     res = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=1800)
                     lines = [ln for ln in res.stdout.splitlines() if ln.startswith("{")]
@@ -355,6 +375,7 @@ def main(argv=None):
                         print(res.stdout[-2000:], res.stderr[-4000:], file=sys.stderr)
                         raise SystemExit(f"configuration failed: {' '.join(cmd)}")
                     r = json.loads(lines[-1])
+                    r["quiet_waited_s"] = waited
                     rows.append(r)
                     print(f"N={r['n']:.0e} {fp} {method} walls={w}: density {r['density_Mpairs_s']:.0f}, force "
                           f"{r['force_Mpairs_s']:.0f} Mpairs/s (target {r['force_target_Mpairs_s']:.0f}), step "

@@ -65,7 +65,7 @@ class Diagnostics:
     def __init__(self, path, dim, symmetry=None):
         self.path, self.dim, self.symmetry = Path(path), dim, symmetry
         self.rows = []
-        cols = ["time", "step", "dt", "mass"] + [f"momentum_{a}" for a in "xyz"[:dim]] + ["energy", "min_p"]
+        cols = ["time", "step", "dt", "mass"] + [f"momentum_{a}" for a in "xyz"[:dim]] + ["energy", "min_p", "wall_crossings"]
         if symmetry is not None:
             cols.append("symmetry_error")
         self.cols = cols
@@ -82,7 +82,7 @@ class Diagnostics:
         tot = sim.totals()
         st = sim.state()
         row = [sim.t, sim.steps, sim.dt, tot["mass"], *tot["momentum"].tolist(), tot["energy"],
-               float(st["p"].min())]
+               float(st["p"].min()), sim.wall_crossings]
         if self.symmetry is not None:
             row.append(self.symmetry(st))
         self.rows.append(dict(zip(self.cols, row)))

@@ -17,10 +17,10 @@ from .simulation import Simulation
 
 
 def _progress(total, desc, enabled):
-    if not enabled:
-        return None
+    if not enabled or not sys.stderr.isatty():
+        return None  # logs (CI, files) get the one-line summary per method instead
     from tqdm import tqdm
-    return tqdm(total=total, desc=desc, unit="s(sim)", file=sys.stderr, leave=False,
+    return tqdm(total=total, desc=desc, unit="s(sim)", file=sys.stderr, leave=False, mininterval=0.5,
                 bar_format="{desc}: {percentage:3.0f}%|{bar}| t={n:.4g}/{total:.4g} [{elapsed}<{remaining}{postfix}]")
 
 

@@ -48,6 +48,8 @@ class Simulation:
         self.ghosts = GhostParticles(cfg.dim, 16)
         self.ghosts = self._ghosts_for(radius)
         self.t, self.steps, self.dt = 0.0, 0, None
+        self.has_walls = any(cfg.walls)
+        self.wall_crossings = 0  # particles reflected at a wall so far (walls.py, "Crossing")
         self.n_ghosts = 0
         self._radius = None
         self._prime()
@@ -95,6 +97,8 @@ class Simulation:
 
     def step(self, dt):
         self.integrator.kick_drift(self.reals, dt)
+        if self.has_walls:
+            self.wall_crossings += self.walls.reflect(self.reals)
         self._neighbours()
         self._evaluate()
         self.integrator.kick(self.reals, dt)

@@ -15,9 +15,12 @@ MACRO_BLOCK = 16  # H.264 macro block: frames are padded (never rescaled) to mul
 
 
 def _fail(path, action, exc):
-    msg = str(exc).strip().splitlines()
-    detail = msg[-1] if msg else type(exc).__name__
-    return TisphError(f"MP4 {path}: {action} failed ({type(exc).__name__}: {detail})")
+    """A one-line TisphError naming the file. imageio's message starts with the OS error (e.g. a broken
+    pipe when ffmpeg died); ffmpeg's own reason (e.g. "No space left on device") goes to stderr."""
+    lines = [ln for ln in str(exc).strip().splitlines() if ln.strip()]
+    detail = lines[0] if lines else type(exc).__name__
+    return TisphError(f"MP4 {path}: {action} failed ({type(exc).__name__}: {detail}; ffmpeg's reason, "
+                      f"if any, is on stderr)")
 
 
 class Mp4Writer:

@@ -6,6 +6,15 @@ Edges and corners mirror across every wall involved: each ghost has a per-axis c
 2 (upper wall), and the 3^dim - 1 codes are compile-time combinations. Ghosts never move on their own; they
 are rebuilt from the reals every step. For a real-ghost pair the acoustic u* is 0 (equal p and Z, opposite
 normal velocity): the wall reflects.
+
+Crossing. Ghosts alone do not keep every particle inside: the repulsion between a particle and its own image
+vanishes as the two meet at the wall (grad W(0) = 0 for every kernel here), and in the implosion the first
+layer at the diaphragm-wall junction reaches the wall within ~40 steps at any resolution. In the mirrored
+system (e.g. the full implosion box, where the wall is a symmetry line) that is two particles passing each
+other, which SPH allows. `reflect` continues exactly that symmetry: a particle that crossed a wall during the
+drift is replaced by its image (position mirrored, normal velocity components reversed), so a walled box
+evolves exactly as the corresponding quadrant of the mirrored system. Crossings are counted and reported in
+diagnostics.csv; a particle still outside after the reflection is a failure (spec §10).
 """
 import itertools
 
@@ -40,6 +49,29 @@ class MirrorWalls:
             if flip[d] != 0:
                 w[d] = -v[d]
         return w
+
+    @ti.kernel
+    def reflect(self, r: ti.template()) -> ti.i32:
+        """Mirror particles that crossed a wall back inside, with the normal components of their velocities
+        (half-kicked and predicted) reversed; returns how many crossed."""
+        crossed = 0
+        for i in range(r.n):
+            flip = ti.Vector.zero(ti.i32, self.dim)
+            any_flip = 0
+            for d in ti.static(range(self.dim)):
+                if ti.static(self.walls[d]):
+                    if r.x[i][d] < self.lo[d]:
+                        flip[d] = 1
+                        any_flip = 1
+                    elif r.x[i][d] > self.hi[d]:
+                        flip[d] = 2
+                        any_flip = 1
+            if any_flip:
+                r.x[i] = self.mirror(r.x[i], flip)
+                r.v[i] = self.reflect_velocity(r.v[i], flip)
+                r.v_half[i] = self.reflect_velocity(r.v_half[i], flip)
+                crossed += 1
+        return crossed
 
     @ti.kernel
     def generate(self, reals: ti.template(), ghosts: ti.template(), radius: float) -> ti.i32:

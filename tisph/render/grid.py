@@ -1,6 +1,6 @@
 """SPH interpolation of a 2D particle field onto a pixel grid (the contour renderer's input).
 
-For a pixel centre x_p the SPH estimate of a field q is the scatter sum (Monaghan 1992, ARA&A 30, 543, eq. 2.4;
+For a pixel centre x_p the SPH estimate of a field q is the scatter sum (Monaghan 1992, ARA&A 30, 543, §2;
 the same sum as sarracen's `interpolate_2d`, Harris & Tricco 2023)
 
     q(x_p) = sum_j (m_j / rho_j) q_j W(|x_p - x_j|, h_j),

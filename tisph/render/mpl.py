@@ -34,8 +34,13 @@ def _fill_box(image, box_lo, box_hi):
 
 
 def _levels(levels, vmin, vmax):
-    if vmin is None or vmax is None or not np.isfinite([vmin, vmax]).all() or not vmax > vmin:
-        raise TisphError(f"contour colour limits need finite vmin < vmax, got vmin={vmin}, vmax={vmax}")
+    """Filled-contour levels. A flat range (vmin == vmax, e.g. limits taken from a uniform field) is widened
+    by 0.1 % so the frame still draws; reversed or non-finite limits are an error."""
+    if vmin is None or vmax is None or not np.isfinite([vmin, vmax]).all() or vmax < vmin:
+        raise TisphError(f"contour colour limits need finite vmin <= vmax, got vmin={vmin}, vmax={vmax}")
+    if vmax == vmin:
+        pad = max(1e-3 * abs(vmin), 1e-12)
+        vmin, vmax = vmin - pad, vmax + pad
     if np.isscalar(levels):
         return np.linspace(vmin, vmax, int(levels) + 1)
     return np.asarray(levels, float)
@@ -150,7 +155,7 @@ def profile_figure(curves, path, ylabel, *, xlabel="s", exact=None, dpi=150, pan
     axes = fig.subplots(1, len(times), squeeze=False, sharey=True)[0]
     for ax, t in zip(axes, times):
         if exact and t in exact:
-            ax.plot(*exact[t], color="k", lw=1.0, label="exact")
+            ax.plot(*exact[t], color="k", lw=1.0, zorder=3, label="exact")
         for i, method in enumerate(methods):   # one colour per method in every panel
             if (method, t) in curves:
                 s, q = curves[(method, t)]

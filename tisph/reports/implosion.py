@@ -19,7 +19,8 @@ def write_report(scene, cfg, results, out_dir, *, quiet=False):
         images = {k: v[key] for k, v in stills.items()}
         if images:
             lim = parse_floats(cfg.options[opt])
-            panel_figure(images, out_dir / f"fig{number}_{name}_contours.png", name, lim[0], lim[1])
+            panel_figure(images, out_dir / f"fig{number}_{name}_contours.png", name, lim[0], lim[1],
+                         box_lo=cfg.box_lo, box_hi=cfg.box_hi)
     lo, hi = np.asarray(cfg.box_lo), np.asarray(cfg.box_hi)
     for number, (key, name) in ((7, ("p", "pressure")), (8, ("rho", "density"))):
         curves = {}
