@@ -24,3 +24,7 @@ class SimulationFailure(TisphError):
         who = f"{method}: " if method else ""
         super().__init__(f"{who}run failed at step {step}, t = {time:.6g}: particle {particle} has "
                          f"{field} = {value}{where}")
+
+
+class StepLimitReached(TisphError):
+    """The run reached cfg.max_steps before its end time: a requested stop, not a failure."""

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from . import backend
-from .errors import SimulationFailure, TisphError
+from .errors import SimulationFailure, StepLimitReached, TisphError
 from .outputs import Diagnostics, git_revision, load_snapshot, package_versions, save_snapshot, write_json
 from .simulation import Simulation
 
@@ -59,7 +59,7 @@ def run_method(scene, cfg, method, out_dir, *, frame_sink=None, restart=None, pr
             bar.set_postfix_str(f"dt={s.dt:.2e} steps/s={(s.steps - last[1]) / (now - last[0]):.0f}")
             last[0], last[1] = now, s.steps
 
-    failure = None
+    failure, stopped = None, None
     t_run0 = time.perf_counter()
     steps0 = sim.steps
     try:
@@ -72,6 +72,12 @@ def run_method(scene, cfg, method, out_dir, *, frame_sink=None, restart=None, pr
             pairs.append(sim.count_pairs())
             if frame_sink is not None:
                 frame_sink.frame(sim, method)
+    except StepLimitReached as exc:  # a requested early stop: outputs as at an output time
+        stopped = str(exc)
+        diag.record(sim)
+        save_snapshot(mdir / "snapshot_stop.npz", sim)
+        if frame_sink is not None:
+            frame_sink.frame(sim, method)
     except SimulationFailure as exc:
         failure = exc
         try:
@@ -85,12 +91,12 @@ def run_method(scene, cfg, method, out_dir, *, frame_sink=None, restart=None, pr
     steps = sim.steps - steps0
     mean_pairs = float(np.mean(pairs))
     res = dict(method=method, sim=sim, state=sim.state(), steps=steps, wall_s=wall, setup_s=t_setup,
-               n=sim.n, pairs_mean=mean_pairs, failure=failure, diagnostics=diag.rows,
+               n=sim.n, pairs_mean=mean_pairs, failure=failure, stopped=stopped, diagnostics=diag.rows,
                pairs_per_s=2.0 * mean_pairs * steps / wall if wall > 0 else float("nan"),
                particle_steps_per_s=sim.n * steps / wall if wall > 0 else float("nan"),
                energy_drift=_drift(first["energy"], diag.rows[-1]["energy"]))
     meta.update(steps=sim.steps, t_final=sim.t, wall_s=wall, setup_s=t_setup,
-                failure=str(failure) if failure else None)
+                failure=str(failure) if failure else None, stopped=stopped)
     write_json(mdir / "meta.json", meta)
     return res
 

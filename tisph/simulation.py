@@ -7,7 +7,7 @@ import numpy as np
 import taichi as ti
 
 from .eos import IdealGas
-from .errors import SimulationFailure
+from .errors import SimulationFailure, StepLimitReached
 from .failure import FailureCheck
 from .integrate import Leapfrog
 from .kernels import make_kernel
@@ -123,8 +123,7 @@ class Simulation:
         """Step until t == `until` exactly (the last step is shortened to land on it)."""
         while self.t < until:
             if self.steps >= self.cfg.max_steps:
-                raise SimulationFailure(step=self.steps, time=self.t, particle=-1, field="steps",
-                                        value=self.steps, method=self.method_name)
+                raise StepLimitReached(f"stopped at max_steps = {self.cfg.max_steps}, t = {self.t:.6g}")
             dt = min(self.dt, until - self.t)
             if not np.isfinite(dt) or dt <= 0:
                 raise SimulationFailure(step=self.steps, time=self.t, particle=-1, field="dt", value=dt,

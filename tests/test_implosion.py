@@ -1,0 +1,143 @@
+"""The sealed-box implosion (problems.md §2): symmetry, quarter = full box, early-time exactness,
+conservation, restart, and the CLI outputs."""
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from tisph.analysis.metrics import l1_error
+from tisph.scene import load_scene
+from tisph.simulation import Simulation
+
+SCENE = load_scene("scenes/implosion.py")
+
+
+def make(n, method="riemann", **opts):
+    cfg = SCENE.resolve([("n", n)] + list(opts.items()))
+    return cfg, Simulation(cfg, SCENE.initial_state(cfg), method=method)
+
+
+@pytest.mark.parametrize("method", ["classic", "riemann"])
+def test_symmetry_about_the_diagonal(cpu64, method):
+    # Given the quarter box on a lattice symmetric under x <-> y, When it runs 200 steps (past the shock's
+    # reflection at the corner, t ~ 0.1 at n = 41),
+    cfg, sim = make(41, method)
+    while sim.steps < 200:
+        sim.step(sim.dt)
+    # Then p and rho stay mirror-symmetric to 1e-12 of their maximum: the pair loop sums in a different
+    # order for a particle and its mirror, so only round-off (1e-16 per step, slowly amplified) separates them
+    err = SCENE.module.symmetry_error(sim.state())
+    print(f"{method}: symmetry error after {sim.steps} steps (t = {sim.t:.3f}): {err:.2e}")
+    assert err <= 1e-12
+
+
+def test_quarter_equals_quadrant_of_full_box(cpu64):
+    # Given the quarter box and the paper's full box at the same spacing, When both take the same 60 steps,
+    cfg, quarter = make(21)
+    _, full = make(21, geometry="full")
+    for _ in range(60):
+        dt = quarter.dt
+        quarter.step(dt)
+        full.step(dt)
+    a, b = quarter.state(), full.state()
+    # Then the quadrant [0.3, 0.6]^2 of the full box, shifted by -0.3, is the quarter run: same positions
+    # and fields to 1e-10 (the symmetry lines of the full box are the walls of the quarter; only the
+    # summation order differs)
+    sel = (b["x"][:, 0] > 0.3) & (b["x"][:, 1] > 0.3)
+    assert sel.sum() == len(a["x"])
+    xb = b["x"][sel] - 0.3
+    ia = np.lexsort((np.round(a["x"][:, 1], 6), np.round(a["x"][:, 0], 6)))
+    ib = np.lexsort((np.round(xb[:, 1], 6), np.round(xb[:, 0], 6)))
+    assert np.abs(a["x"][ia] - xb[ib]).max() < 1e-10
+    for key in ("p", "rho"):
+        assert np.abs(a[key][ia] - b[key][sel][ib]).max() < 1e-10 * np.abs(a[key]).max()
+    assert np.abs(a["v"][ia] - b["v"][sel][ib]).max() < 1e-10
+
+
+@pytest.fixture(scope="module")
+def early(cpu64):
+    cfg, sim = make(121)
+    e0 = sim.totals()
+    sim.run(0.05)
+    return cfg, sim, e0
+
+
+def test_early_time_diagonal_is_the_planar_riemann_problem(early):
+    cfg, sim, _ = early
+    st = sim.state()
+    dx = 0.3 / 121
+    # Given the particles on the diagonal (|x - y| < dx) at t = 0.05, before the shock reaches the corner
+    # (it is at s = 0.013 of 0 < s < 0.42) and before the waves from the diaphragm's wall junctions arrive,
+    on = np.abs(st["x"][:, 0] - st["x"][:, 1]) < dx
+    s = (st["x"][on, 0] + st["x"][on, 1]) / np.sqrt(2.0)
+    rho_e, v_e, p_e = SCENE.module.exact_diagonal(cfg, s, sim.t)
+    window = (0.05, 0.25)  # excludes the shock at the corner (s < 0.05); holds the contact and rarefaction
+    l1 = l1_error(s, st["rho"][on], rho_e, window)
+    # Then L1(rho) against the exact planar solution is below the resolution bound TV x 2h / L: SPH smears
+    # each unit of the profile's total variation TV (contact 0.23 + rarefaction 0.54 in the window) over a
+    # zone of about 2h, over a window of length L = 0.2 (first order in h; measured 0.022 at n = 61 and
+    # 0.0134 at n = 121, i.e. about half the bound at both resolutions)
+    s_fine = np.linspace(*window, 4001)
+    tv = np.abs(np.diff(SCENE.module.exact_diagonal(cfg, s_fine, sim.t)[0])).sum()
+    h = cfg.options["h_factor"] * dx
+    bound = tv * 2.0 * h / (window[1] - window[0])
+    print(f"L1(rho) along the diagonal at t = 0.05: {l1:.4f} (bound {bound:.4f})")
+    assert l1 < bound
+    # and the star pressure p* = 0.337765 holds on the plateau between the contact (s = 0.064) and the
+    # rarefaction tail (s = 0.114), more than 3h from both: within 3 % (measured 1.4 %: the plateau carries
+    # the start-up disturbance of the sharp initial jump, a known SPH transient)
+    plateau = (s > 0.075) & (s < 0.105)
+    p_plateau = np.median(st["p"][on][plateau])
+    assert abs(p_plateau - 0.337765) / 0.337765 < 0.03
+
+
+def test_mass_exact_energy_within_integrator_error(early):
+    cfg, sim, e0 = early
+    e1 = sim.totals()
+    # Given the sealed box (walls do no work), Then mass is exact (particles carry it) and the total energy
+    # changes only by the time integrator's error: second order, measured ~1e-6 relative at CFL 0.3 (bound
+    # 1e-4); riemann conserves energy exactly in semi-discrete form (spec §5)
+    assert e1["mass"] == e0["mass"]
+    drift = abs(e1["energy"] - e0["energy"]) / e0["energy"]
+    print(f"energy drift to t = 0.05: {drift:.2e}")
+    assert drift < 1e-4
+
+
+def tisph(*args):
+    return subprocess.run([sys.executable, "-m", "tisph", *args], capture_output=True, text=True, timeout=900)
+
+
+def test_restart_is_bitwise(tmp_path):
+    # Given a run that writes snapshots at t = 0.02 and 0.04,
+    common = ["scenes/implosion.py", "--method", "riemann", "--n", "21", "--t-end", "0.04", "--frames", "2",
+              "--renderer", "none", "--quiet"]
+    a = tisph(*common, "--out", str(tmp_path / "a"))
+    assert a.returncode == 0, a.stderr
+    # When a second run restarts from the t = 0.02 snapshot and continues to 0.04,
+    b = tisph(*common, "--out", str(tmp_path / "b"), "--restart", str(tmp_path / "a/riemann/snapshot_0000.npz"))
+    assert b.returncode == 0, b.stderr
+    # Then its end state equals the uninterrupted run's bit for bit (the step is deterministic)
+    za = np.load(tmp_path / "a/riemann/snapshot_0001.npz")
+    zb = np.load(tmp_path / "b/riemann/snapshot_0001.npz")
+    for key in ("x", "v", "u", "rho", "a", "du"):
+        assert np.array_equal(za[key], zb[key]), key
+    assert float(za["t"]) == float(zb["t"]) == 0.04
+
+
+@pytest.mark.parametrize("scene", ["scenes/implosion.py", "scenes/shock_tube.py"])
+@pytest.mark.parametrize("renderer", ["mpl", "none"])
+def test_every_scene_runs_two_steps(tmp_path, scene, renderer):
+    # Given any scene at a tiny resolution, When it runs 2 steps through the CLI with a renderer,
+    res = tisph(scene, "--n", "21" if "implosion" in scene else "100", "--max-steps", "2", "--frames", "3",
+                "--renderer", renderer, "--quiet", "--out", str(tmp_path), "--set",
+                "stills=" if "implosion" in scene else "layout=equal_mass")
+    # Then it completes, and writes diagnostics and metadata for each method (and MP4s for 2D with mpl)
+    assert res.returncode == 0, res.stderr
+    meta = json.loads((tmp_path / "riemann" / "meta.json").read_text())
+    assert meta["steps"] == 2 and meta["failure"] is None
+    if "implosion" in scene and renderer == "mpl":
+        from tisph.video import probe
+        n_frames, size = probe(tmp_path / "riemann_pressure.mp4")
+        assert n_frames == 2 and size[0] % 2 == 0  # the t = 0 frame and the frame at the stop
