@@ -88,13 +88,15 @@ def loadavg():
 
 
 def wait_quiet(threshold, max_wait):
-    """Sample others' load in 1 s windows until one is below `threshold` or `max_wait` s have passed."""
+    """Sample others' load in 1 s windows until one is below `threshold` or `max_wait` s have passed.
+    Returns (seconds waited, others' load in the last 1 s window)."""
     t0 = time.perf_counter()
     while True:
         probe = LoadProbe().start()
         time.sleep(1.0)
-        if probe.stop() < threshold or time.perf_counter() - t0 >= max_wait:
-            return time.perf_counter() - t0
+        busy = probe.stop()
+        if busy < threshold or time.perf_counter() - t0 >= max_wait:
+            return time.perf_counter() - t0, busy
 
 
 # ---------------------------------------------------------------------------------------------- the setup
@@ -184,21 +186,29 @@ def run_one(a):
     reps = a.reps or int(np.clip(2e8 / max(pairs, 1), 5, 20))
     P, R, G = sim.passes, sim.reals, sim.ghosts
 
-    # others' load in the second before the timed section
-    probe = LoadProbe().start()
-    time.sleep(1.0)
-    pre_busy = probe.stop()
-    load0 = loadavg()
-    during = LoadProbe().start()
-    t_den = _timed(lambda: P.density(R, G), reps, ti.sync)
-    t_for = _timed(lambda: P.force(R, G), reps, ti.sync)
-    t_nb = _timed(sim._neighbours, reps, ti.sync)
-    # keep the state consistent after the neighbour rebuilds (fresh density + ghost state + forces)
-    sim._evaluate()
-    sim._after_forces()
-    t_step = _timed(lambda: sim.step(dt), reps, ti.sync)
-    during_busy = during.stop()
-    load1 = loadavg()
+    # Timed blocks: before each, wait (up to --quiet-wait s) for a second in which other processes use less
+    # than --quiet of the cores; a block during which others used more is repeated (up to --attempts
+    # blocks) and the quietest block is reported.
+    blocks = []
+    for _ in range(max(a.attempts, 1)):
+        waited, pre_busy = wait_quiet(a.quiet, a.quiet_wait)
+        load0 = loadavg()
+        during = LoadProbe().start()
+        # round-robin over the repetitions (density, force, neighbour rebuild, whole step), so that a burst of
+        # someone else's load hits every measurement alike and the best-of picks the quiet moments for each
+        t_den, t_for, t_nb, t_step = [], [], [], []
+        for _ in range(reps):
+            t_den += _timed(lambda: P.density(R, G), 1, ti.sync)
+            t_for += _timed(lambda: P.force(R, G), 1, ti.sync)
+            t_nb += _timed(sim._neighbours, 1, ti.sync)
+            t_step += _timed(lambda: sim.step(dt), 1, ti.sync)  # rebuilds and re-evaluates: consistent again
+        blocks.append(dict(t_den=t_den, t_for=t_for, t_nb=t_nb, t_step=t_step, pre_busy=pre_busy,
+                           during_busy=during.stop(), load0=load0, load1=loadavg(), waited=waited))
+        if blocks[-1]["during_busy"] < a.quiet:
+            break
+    blk = min(blocks, key=lambda b: b["during_busy"])
+    t_den, t_for, t_nb, t_step = blk["t_den"], blk["t_for"], blk["t_nb"], blk["t_step"]
+    pre_busy, during_busy, load0, load1 = blk["pre_busy"], blk["during_busy"], blk["load0"], blk["load1"]
 
     d = sim.reals.to_numpy(("rho", "a", "du", "vsig"))
     chk = dict(rho_mean=float(d["rho"].astype(np.float64).mean()),
@@ -228,6 +238,7 @@ def run_one(a):
         # integrator kernels: compile ~ init + first step - 2 steady steps
         compile_s=max(t_sim_init + warm[0] - 2.0 * step_best, 0.0),
         pre_busy=pre_busy, during_busy=during_busy, loadavg_before=load0, loadavg_after=load1,
+        quiet_waited_s=blk["waited"], blocks=len(blocks), blocks_during_busy=[b["during_busy"] for b in blocks],
         t_total_s=time.perf_counter() - t_start, check=chk)
     print(json.dumps(row), flush=True)
 
@@ -277,7 +288,7 @@ def run_ir(a):
             with tempfile.TemporaryDirectory(prefix="tisph_ir_") as tmp:
                 env = dict(os.environ, TI_PRINT_KERNEL_LLVM_IR_OPTIMIZED="1", TI_OFFLINE_CACHE="0")
                 cmd = [sys.executable, str(Path(__file__).resolve()), "--one", "--compile-only", "--n", str(n),
-                       "--fp", fp, "--methods", method, "--threads", str(a.threads)]
+                       "--fp", fp, "--methods", method, "--threads", str(a.threads), "--fast-math", a.fast_math]
                 res = subprocess.run(cmd, cwd=tmp, env=env, capture_output=True, text=True, timeout=600)
                 if res.returncode != 0:
                     print(res.stderr[-3000:], file=sys.stderr)
@@ -331,8 +342,9 @@ def main(argv=None):
     p.add_argument("--fast-math", default="default", choices=["default", "on", "off"],
                    help="backend.init fast_math (default: off for f64, on for f32, as tisph runs)")
     p.add_argument("--quiet-wait", type=float, default=30.0,
-                   help="before each configuration wait up to this many seconds for others' load < --quiet")
+                   help="before each timed block wait up to this many seconds for others' load < --quiet")
     p.add_argument("--quiet", type=float, default=0.15, help="others' load (fraction of all cores) counted quiet")
+    p.add_argument("--attempts", type=int, default=3, help="timed blocks at most, if others load the machine")
     p.add_argument("--cold", action="store_true", help="TI_OFFLINE_CACHE=0 in the children (cold compile times)")
     p.add_argument("--ir", action="store_true", help="only the LLVM IR vectorisation check (small N)")
     p.add_argument("--keep-ir", default=None, help="(--ir) copy the density/force .ll files into this folder")
@@ -366,8 +378,8 @@ def main(argv=None):
                 for w in walls:
                     cmd = [sys.executable, str(Path(__file__).resolve()), "--one", "--n", str(n), "--fp", fp,
                            "--methods", method, "--walls", "yes" if w else "no", "--threads", str(a.threads),
-                           "--reps", str(a.reps), "--fast-math", a.fast_math]
-                    waited = wait_quiet(a.quiet, a.quiet_wait)
+                           "--reps", str(a.reps), "--fast-math", a.fast_math, "--quiet", str(a.quiet),
+                           "--quiet-wait", str(a.quiet_wait), "--attempts", str(a.attempts)]
                     t0 = time.perf_counter()
                     res = subprocess.run(cmd, env=env, capture_output=True, text=True, timeout=1800)
                     lines = [ln for ln in res.stdout.splitlines() if ln.startswith("{")]
@@ -375,7 +387,6 @@ def main(argv=None):
                         print(res.stdout[-2000:], res.stderr[-4000:], file=sys.stderr)
                         raise SystemExit(f"configuration failed: {' '.join(cmd)}")
                     r = json.loads(lines[-1])
-                    r["quiet_waited_s"] = waited
                     rows.append(r)
                     print(f"N={r['n']:.0e} {fp} {method} walls={w}: density {r['density_Mpairs_s']:.0f}, force "
                           f"{r['force_Mpairs_s']:.0f} Mpairs/s (target {r['force_target_Mpairs_s']:.0f}), step "
