@@ -4,7 +4,7 @@ import pytest
 import taichi as ti
 
 from tisph.methods import METHODS
-from tisph.methods.base import monaghan_phi, unit_towards_j
+from tisph.methods.base import monaghan_phi
 from tisph.riemann_solvers import acoustic_star, contact_velocity, split_star_pressure
 from tisph.simulation import Simulation
 from tests.conftest import random_box_state
@@ -127,7 +127,7 @@ class GhostContactProbe:
             r2 = x_ij.dot(x_ij)
             rs = self.sim.kernel.support * 0.5 * (si.h + sj.h)
             if r2 < rs * rs and src.src[j] == acc.i:  # i and its own mirror image(s)
-                e = unit_towards_j(x_ij, r2)
+                e = -x_ij / ti.sqrt(r2)
                 u = contact_velocity(si.p, si.v.dot(e), si.rho * si.c, sj.p, sj.v.dot(e), sj.rho * sj.c)
                 acc.u = ti.max(acc.u, ti.abs(u))
                 acc.n += 1
@@ -152,3 +152,68 @@ def test_real_ghost_pair_has_zero_contact_velocity(cpu64, dim, n_side):
     # Then every pair of a particle and its own mirror image has u* = 0 (the wall reflects), to round-off of |v| ~ 0.5
     assert probe.npairs.to_numpy().sum() > 0
     assert probe.out.to_numpy().max() < 1e-14
+
+
+@ti.data_oriented
+class PairProbe:
+    """Evaluate a method's force_pair and the reference formulas of tisph.riemann_solvers on given pairs."""
+
+    def __init__(self, method, dim=2):
+        self.method, self.dim = method, dim
+        vec = ti.types.vector(dim, float)
+        self.view = ti.types.struct(x=vec, v=vec, m=float, rho=float, p=float, c=float, h=float)
+
+    @ti.kernel
+    def run(self, st: ti.types.ndarray(), out: ti.types.ndarray()):
+        for k in range(st.shape[0]):
+            si = self.view(x=ti.Vector([st[k, 0], st[k, 1]]), v=ti.Vector([st[k, 2], st[k, 3]]), m=st[k, 4],
+                           rho=st[k, 5], p=st[k, 6], c=st[k, 7], h=st[k, 8])
+            sj = self.view(x=ti.Vector([st[k, 9], st[k, 10]]), v=ti.Vector([st[k, 11], st[k, 12]]),
+                           m=st[k, 13], rho=st[k, 14], p=st[k, 15], c=st[k, 16], h=st[k, 17])
+            x_ij = si.x - sj.x
+            r2 = x_ij.dot(x_ij)
+            hbar = 0.5 * (si.h + sj.h)
+            fw = -1.7  # any F: both sides are linear in it
+            dv, du = self.method.force_pair(si, sj, x_ij, r2, 1.0 / ti.sqrt(r2), hbar, fw)
+            e = -x_ij / ti.sqrt(r2)
+            z_i = si.rho * si.c
+            z_j = sj.rho * sj.c
+            phi = monaghan_phi(si.v - sj.v, x_ij, r2, hbar)
+            p_split = split_star_pressure(si.p, z_i, sj.p, z_j, phi)
+            p_ac, u_star = acoustic_star(si.p, si.v.dot(e), z_i, sj.p, sj.v.dot(e), z_j)
+            grad = fw * x_ij
+            out[k, 0] = dv[0]
+            out[k, 1] = dv[1]
+            out[k, 2] = du
+            out[k, 3] = -2.0 * sj.m * p_split / (si.rho * sj.rho) * grad[0]
+            out[k, 4] = -2.0 * sj.m * p_split / (si.rho * sj.rho) * grad[1]
+            out[k, 5] = 2.0 * sj.m * p_split / (si.rho * sj.rho) * (si.v - u_star * e).dot(grad)
+            out[k, 6] = -2.0 * sj.m * p_ac / (si.rho * sj.rho) * grad[0]
+            out[k, 7] = 2.0 * sj.m * p_ac / (si.rho * sj.rho) * (si.v - u_star * e).dot(grad)
+
+
+def test_inlined_pair_terms_equal_the_solver_functions(cpu64):
+    # Given random pairs, When riemann and riemann-acoustic evaluate their (one-division) pair terms,
+    # Then they equal eqs. (17)-(18) built from tisph.riemann_solvers' p*, u* to round-off (1e-13 relative)
+    rng = np.random.default_rng(5)
+    k = 200
+    st = np.zeros((k, 18))
+    for off in (0, 9):
+        st[:, off:off + 2] = rng.uniform(0, 0.05, (k, 2))
+        st[:, off + 2:off + 4] = rng.normal(size=(k, 2))
+        st[:, off + 4] = rng.uniform(0.5, 2, k) * 1e-3
+        st[:, off + 5:off + 8] = rng.uniform(0.2, 3, (k, 3))
+        st[:, off + 8] = rng.uniform(0.01, 0.02, k)
+    from tisph.eos import IdealGas
+    for name, cols in (("riemann", (3, 4, 5)), ("riemann-acoustic", (6, None, 7))):
+        method = METHODS[name](dim=2, eos=IdealGas(1.4))
+        out = np.zeros((k, 8))
+        PairProbe(method).run(st, out)
+        if name == "riemann":
+            ref = out[:, 3:6]
+        else:
+            # the y-component follows from x: grad = fw x_ij, so dv_y / dv_x = x_ij[1] / x_ij[0]
+            ratio = (st[:, 1] - st[:, 10]) / (st[:, 0] - st[:, 9])
+            ref = np.stack([out[:, 6], out[:, 6] * ratio, out[:, 7]], axis=1)
+        got = out[:, :3]
+        assert np.allclose(got, ref, rtol=1e-12, atol=1e-13 * np.abs(ref).max())

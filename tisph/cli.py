@@ -34,6 +34,8 @@ def build_parser():
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a config key")
     p.add_argument("--restart", help="continue from a snapshot .npz written by an earlier run")
     p.add_argument("--quiet", action="store_true", help="no progress bar or table")
+    p.add_argument("--live", action="store_true",
+                   help="show the running simulation in a window (needs a display; else the run goes on headless)")
     return p
 
 
@@ -102,12 +104,16 @@ def _main(args):
     if not args.quiet:
         print(f"tisph: {scene.name} on {info['arch']} ({info['fp']}), methods: {', '.join(methods)}",
               file=sys.stderr)
+    live = None
+    if args.live:
+        from .live import open_live
+        live = open_live(scene, cfg, quiet=args.quiet)
     results, failed = [], []
     for method in methods:
         sink = run_reports.frame_sink(scene, cfg, out_dir, method, renderer_name)
         try:
             res = run_method(scene, cfg, method, out_dir, frame_sink=sink, restart=args.restart,
-                             progress=not args.quiet)
+                             progress=not args.quiet, on_step=live.hook(method) if live else None)
         finally:
             if sink is not None:
                 sink.close()
@@ -119,5 +125,7 @@ def _main(args):
         elif not args.quiet:
             print(f"tisph: {method}: {res['steps']} steps in {res['wall_s']:.2f} s "
                   f"(+{res['setup_s']:.2f} s setup/compile)", file=sys.stderr)
+    if live is not None:
+        live.close()
     run_reports.report(scene, cfg, results, out_dir, quiet=args.quiet)
     return 1 if failed else 0

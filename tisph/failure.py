@@ -18,8 +18,13 @@ class FailureCheck:
 
     @ti.func
     def _finite(self, q):
-        return (q == q) & (ti.abs(q) <= 1e300 if ti.static(ti.lang.impl.get_runtime().default_fp == ti.f64)
-                           else ti.abs(q) <= 3e38)
+        """Not inf or NaN, from the exponent bits (all ones), so that fast-math cannot fold the test away."""
+        ok = True
+        if ti.static(ti.lang.impl.get_runtime().default_fp == ti.f64):
+            ok = ((ti.bit_cast(q, ti.i64) >> 52) & 0x7FF) != 0x7FF
+        else:
+            ok = ((ti.bit_cast(q, ti.i32) >> 23) & 0xFF) != 0xFF
+        return ok
 
     @ti.kernel
     def first_bad(self, r: ti.template()) -> ti.i32:

@@ -34,7 +34,7 @@ class Leapfrog:
         """C_cfl h_i / v_sig,i, with v_sig,i = max_j v_sig,ij from the force pass (inf if no pair; NaN
         propagates, so a broken state cannot pass as a large dt)."""
         vs = r.vsig[i]
-        return ti.select((vs > 0.0) | (vs != vs), cfl * r.h[i] / vs, ti.math.inf)
+        return ti.select(vs == 0.0, ti.math.inf, cfl * r.h[i] / vs)
 
 
 INTEGRATORS = {Leapfrog.name: Leapfrog}

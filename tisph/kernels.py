@@ -38,12 +38,11 @@ def exp_neg(x):
 
 
 @ti.func
-def _inv_pow(h, d: ti.template()):
-    """h^-d for a compile-time integer d."""
-    ih = 1.0 / h
-    res = ih
+def _pow(a, d: ti.template()):
+    """a^d for a compile-time integer d >= 1 (used with a = 1/h: no division)."""
+    res = a
     for _ in ti.static(range(d - 1)):
-        res = res * ih
+        res = res * a
     return res
 
 
@@ -63,14 +62,16 @@ class Gaussian:
 
     @ti.func
     def w(self, r2, h):
-        q2 = r2 / (h * h)
-        return ti.select(q2 < 9.0, self.sigma * _inv_pow(h, self.dim) * exp_neg(-q2), 0.0)
+        ih = 1.0 / h  # the only division: divisions dominate the pair loop's cost (shared/perf §4)
+        q2 = r2 * ih * ih
+        return ti.select(q2 < 9.0, self.sigma * _pow(ih, self.dim) * exp_neg(-q2), 0.0)
 
     @ti.func
     def f(self, r2, h):
-        ih2 = 1.0 / (h * h)
+        ih = 1.0 / h
+        ih2 = ih * ih
         q2 = r2 * ih2
-        return ti.select(q2 < 9.0, -2.0 * ih2 * self.sigma * _inv_pow(h, self.dim) * exp_neg(-q2), 0.0)
+        return ti.select(q2 < 9.0, -2.0 * ih2 * self.sigma * _pow(ih, self.dim) * exp_neg(-q2), 0.0)
 
 
 @ti.data_oriented
@@ -85,20 +86,22 @@ class CubicSpline:
 
     @ti.func
     def w(self, r2, h):
-        q = ti.sqrt(r2) / h
+        ih = 1.0 / h
+        q = ti.sqrt(r2) * ih
         t = ti.max(2.0 - q, 0.0)
         inner = 1.0 - 1.5 * q * q + 0.75 * q * q * q
-        return self.sigma * _inv_pow(h, self.dim) * ti.select(q < 1.0, inner, 0.25 * t * t * t)
+        return self.sigma * _pow(ih, self.dim) * ti.select(q < 1.0, inner, 0.25 * t * t * t)
 
     @ti.func
     def f(self, r2, h):
-        r = ti.sqrt(r2)
-        q = r / h
+        ih = 1.0 / h
+        q = ti.sqrt(r2) * ih
         t = ti.max(2.0 - q, 0.0)
-        # inner branch divided analytically by r (finite at r = 0); outer has r >= h > 0
-        inner = (-3.0 + 2.25 * q) / (h * h)
-        outer = -0.75 * t * t / (h * ti.max(r, 1e-30))
-        return self.sigma * _inv_pow(h, self.dim) * ti.select(q < 1.0, inner, outer)
+        # F = W'(r)/r = sigma h^-d (dW/dq) / (q h^2); the inner branch divides analytically by q (finite at
+        # r = 0), the outer has q >= 1
+        inner = -3.0 + 2.25 * q
+        outer = -0.75 * t * t / ti.max(q, 1.0)
+        return self.sigma * _pow(ih, self.dim + 2) * ti.select(q < 1.0, inner, outer)
 
 
 @ti.data_oriented
@@ -114,18 +117,20 @@ class WendlandC2:
 
     @ti.func
     def w(self, r2, h):
-        q = ti.sqrt(r2) / h
+        ih = 1.0 / h
+        q = ti.sqrt(r2) * ih
         t = ti.max(1.0 - 0.5 * q, 0.0)
         shape = 0.0
         if ti.static(self.dim == 1):
             shape = t * t * t * (1.5 * q + 1.0)
         else:
             shape = t * t * t * t * (2.0 * q + 1.0)
-        return self.sigma * _inv_pow(h, self.dim) * shape
+        return self.sigma * _pow(ih, self.dim) * shape
 
     @ti.func
     def f(self, r2, h):
-        q = ti.sqrt(r2) / h
+        ih = 1.0 / h
+        q = ti.sqrt(r2) * ih
         t = ti.max(1.0 - 0.5 * q, 0.0)
         # dW/dq = -3q t^2 (1D) or -5q t^3 (2D/3D); F = dW/dq / (h r) = dW/dq / (q h^2)
         shape = 0.0
@@ -133,7 +138,7 @@ class WendlandC2:
             shape = -3.0 * t * t
         else:
             shape = -5.0 * t * t * t
-        return self.sigma * _inv_pow(h, self.dim) * shape / (h * h)
+        return self.sigma * _pow(ih, self.dim + 2) * shape
 
 
 KERNELS = {"gaussian": Gaussian, "cubic": CubicSpline, "wendland2": WendlandC2}

@@ -65,16 +65,16 @@ class Passes:
         x_ij = si.x - sj.x
         r2 = x_ij.dot(x_ij)
         hbar = 0.5 * (si.h + sj.h)
-        grad = self.kernel.f(r2, hbar) * x_ij
-        dv, du = self.method.force_pair(si, sj, x_ij, r2, hbar, grad)
+        fw = self.kernel.f(r2, hbar)  # grad_i W_ij = fw x_ij; exactly 0 beyond the support
+        inside = (r2 > 0.0) & (fw != 0.0)  # neighbours j != i inside the support
+        inv_r = ti.select(r2 > 0.0, 1.0 / ti.sqrt(ti.select(r2 > 0.0, r2, 1.0)), 0.0)
+        dv, du = self.method.force_pair(si, sj, x_ij, r2, inv_r, hbar, fw)
         acc.a += dv
         acc.du += du
-        # signal velocity (Monaghan 1997; spec §9): v_sig = c_i + c_j - 3 min(0, v_ij.x_ij/r), over
-        # neighbours j != i inside the support. Max as an integer max of the (non-negative) IEEE bit pattern,
-        # which vectorises where a float max reduction does not (shared/perf §2).
-        rs = self.kernel.support * hbar
-        inside = (r2 < rs * rs) & (r2 > 0.0)
-        w = (si.v - sj.v).dot(x_ij) / ti.sqrt(ti.max(r2, 1e-30))
+        # signal velocity (Monaghan 1997; spec §9): v_sig = c_i + c_j - 3 min(0, v_ij.x_ij/r), over neighbours
+        # j != i inside the support. Max as an integer max of the (non-negative) IEEE bit pattern, which
+        # vectorises where a float max reduction does not (shared/perf §2).
+        w = (si.v - sj.v).dot(x_ij) * inv_r
         vs = ti.select(inside, si.c + sj.c - 3.0 * ti.min(0.0, w), 0.0)
         vb = ti.bit_cast(vs, self.bits)
         acc.vsig = ti.select(vb > acc.vsig, vb, acc.vsig)

@@ -24,9 +24,10 @@ def _progress(total, desc, enabled):
                 bar_format="{desc}: {percentage:3.0f}%|{bar}| t={n:.4g}/{total:.4g} [{elapsed}<{remaining}{postfix}]")
 
 
-def run_method(scene, cfg, method, out_dir, *, frame_sink=None, restart=None, progress=True):
+def run_method(scene, cfg, method, out_dir, *, frame_sink=None, restart=None, progress=True, on_step=None):
     """Run `method` on `scene` to cfg.t_end, writing under out_dir/method. Returns a result dict with the
-    final state, timings, the diagnostics rows and `failure` (None or the SimulationFailure)."""
+    final state, timings, the diagnostics rows and `failure` (None or the SimulationFailure). `on_step`:
+    an optional callable(sim) called after every step (the --live window)."""
     mdir = Path(out_dir) / method
     mdir.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
@@ -50,7 +51,9 @@ def run_method(scene, cfg, method, out_dir, *, frame_sink=None, restart=None, pr
     bar = _progress(cfg.t_end, method, progress)
     last = [time.perf_counter(), sim.steps]
 
-    def on_step(s):
+    def step_hook(s):
+        if on_step is not None:
+            on_step(s)
         if bar is None:
             return
         bar.update(s.t - bar.n)
@@ -66,7 +69,7 @@ def run_method(scene, cfg, method, out_dir, *, frame_sink=None, restart=None, pr
         for k, t_out in enumerate(cfg.output_times()):
             if t_out <= sim.t:
                 continue
-            sim.run(t_out, on_step=on_step)
+            sim.run(t_out, on_step=step_hook)
             diag.record(sim)
             save_snapshot(mdir / f"snapshot_{k:04d}.npz", sim)
             pairs.append(sim.count_pairs())

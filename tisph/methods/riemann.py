@@ -4,12 +4,13 @@ Three variants (spec §5-7), one shared momentum form, eq. (17):
   dv_i/dt = -2 sum_j m_j p*_ij/(rho_i rho_j) grad_i W_ij
 and the energy form eq. (18):
   du_i/dt = +2 sum_j m_j p*_ij/(rho_i rho_j) (v_i - u*_ij e_ij).grad_i W_ij
-with i as the left state and e = e_ij (from i to j). This is Parshikov & Medin (2002).
+with i as the left state and e = e_ij = -x_ij/r (from i to j). This is Parshikov & Medin (2002).
+The star states are those of tisph.riemann_solvers (spec §4, §5), written out here with one shared division
+1/((Z_i + Z_j)(r^2 + eta^2) rho_i rho_j) for speed; tests check them against the solver functions.
 """
 import taichi as ti
 
-from ..riemann_solvers import acoustic_star, contact_velocity, split_star_pressure
-from .base import Method, monaghan_phi, unit_towards_j
+from .base import Method, eta_term
 
 
 @ti.data_oriented
@@ -19,21 +20,34 @@ class Riemann(Method):
     name = "riemann"
 
     @ti.func
-    def star_pressure(self, si, sj, x_ij, r2, hbar, e):
-        phi = monaghan_phi(si.v - sj.v, x_ij, r2, hbar)
-        return split_star_pressure(si.p, si.rho * si.c, sj.p, sj.rho * sj.c, phi)
+    def star_pressure(self, si, sj, z_i, z_j, inv_z, phi, du_lr):
+        """Eqs. (13) + (16): p*_a = (Z_j p_i + Z_i p_j)/(Z_i + Z_j), p*_b = -Z_i Z_j/(Z_i + Z_j) min(phi, 0)."""
+        return (z_j * si.p + z_i * sj.p - z_i * z_j * ti.min(phi, 0.0)) * inv_z
 
     @ti.func
-    def energy_velocity_term(self, si, sj, x_ij, r2, grad, e):
-        """(v_i - u* e_ij).grad_i W, u* from spec §4 along e_ij."""
-        u_star = contact_velocity(si.p, si.v.dot(e), si.rho * si.c, sj.p, sj.v.dot(e), sj.rho * sj.c)
-        return (si.v - u_star * e).dot(grad)
+    def energy_velocity_term(self, si, sj, x_ij, inv_r, fw, z_i, z_j, inv_z):
+        """(v_i - u* e_ij).grad_i W with u* = (Z_i u_L + Z_j u_R + p_i - p_j)/(Z_i + Z_j) along e_ij (spec §4);
+        e_ij.grad_i W = -fw r."""
+        u_l = -si.v.dot(x_ij) * inv_r
+        u_r = -sj.v.dot(x_ij) * inv_r
+        u_star = (z_i * u_l + z_j * u_r + si.p - sj.p) * inv_z
+        return fw * (si.v.dot(x_ij) + u_star * (x_ij.dot(x_ij) * inv_r))
 
     @ti.func
-    def force_pair(self, si, sj, x_ij, r2, hbar, grad):
-        e = unit_towards_j(x_ij, r2)
-        coef = 2.0 * sj.m * self.star_pressure(si, sj, x_ij, r2, hbar, e) / (si.rho * sj.rho)
-        return -coef * grad, coef * self.energy_velocity_term(si, sj, x_ij, r2, grad, e)
+    def force_pair(self, si, sj, x_ij, r2, inv_r, hbar, fw):
+        z_i = si.rho * si.c
+        z_j = sj.rho * sj.c
+        zs = z_i + z_j
+        d2 = eta_term(r2, hbar)
+        rr = si.rho * sj.rho
+        inv = 1.0 / (zs * d2 * rr)
+        inv_z = inv * d2 * rr
+        v_ij = si.v - sj.v
+        phi = hbar * v_ij.dot(x_ij) * (inv * zs * rr)          # Monaghan's phi_ij (spec §0)
+        du_lr = -v_ij.dot(x_ij) * inv_r                         # u_L - u_R along e_ij
+        p_star = self.star_pressure(si, sj, z_i, z_j, inv_z, phi, du_lr)
+        coef = 2.0 * sj.m * p_star * (inv * zs * d2)          # 2 m_j p*/(rho_i rho_j)
+        return -coef * fw * x_ij, coef * self.energy_velocity_term(si, sj, x_ij, inv_r, fw, z_i, z_j, inv_z)
 
 
 @ti.data_oriented
@@ -44,9 +58,9 @@ class RiemannAcoustic(Riemann):
     name = "riemann-acoustic"
 
     @ti.func
-    def star_pressure(self, si, sj, x_ij, r2, hbar, e):
-        p_star, _ = acoustic_star(si.p, si.v.dot(e), si.rho * si.c, sj.p, sj.v.dot(e), sj.rho * sj.c)
-        return p_star
+    def star_pressure(self, si, sj, z_i, z_j, inv_z, phi, du_lr):
+        """Spec §4: p* = (Z_R p_L + Z_L p_R + Z_L Z_R (u_L - u_R))/(Z_L + Z_R), L = i, R = j."""
+        return (z_j * si.p + z_i * sj.p + z_i * z_j * du_lr) * inv_z
 
 
 @ti.data_oriented
@@ -61,16 +75,13 @@ class RiemannPaper(Riemann):
     conserves_energy = False
 
     @ti.func
-    def energy_velocity_term(self, si, sj, x_ij, r2, grad, e):
-        z_i = si.rho * si.c
-        z_j = sj.rho * sj.c
-        inv_r = 1.0 / ti.sqrt(ti.max(r2, 1e-30))
+    def energy_velocity_term(self, si, sj, x_ij, inv_r, fw, z_i, z_j, inv_z):
         total = 0.0
         for a in ti.static(range(self.dim)):
             proj = ti.abs(x_ij[a]) * inv_r
             vi = si.v[a] * proj
             vj = sj.v[a] * proj
             side = ti.select(x_ij[a] < 0.0, 1.0, -1.0)  # +1: i is the left particle on axis a
-            v_star = (z_i * vi + z_j * vj + side * (si.p - sj.p)) / (z_i + z_j)
-            total += (vi - v_star) * grad[a]
+            v_star = (z_i * vi + z_j * vj + side * (si.p - sj.p)) * inv_z
+            total += (vi - v_star) * fw * x_ij[a]
         return total

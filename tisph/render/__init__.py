@@ -27,11 +27,16 @@ def _mpl(**kw):
     return MplContourRenderer(**kw)
 
 
+def _tiui(**kw):
+    from .tiui import TiuiContourRenderer
+    return TiuiContourRenderer(**kw)
+
+
 # name -> factory(**kw) returning a renderer. Factories import their module lazily.
 RENDERERS = {
     "mpl": _mpl,          # matplotlib Agg filled contours + lines + colour bar (default, CI-safe)
+    "tiui": _tiui,        # ti.ui (GGUI) headless: the same bands, isolines from a Taichi kernel (needs Vulkan)
     "none": NullRenderer,  # no frames
-    # "tiui": a lazy factory for render/tiui.py (ti.ui / ti.GUI headless) is registered here by its author.
 }
 
 
