@@ -24,8 +24,8 @@ CONFIG = SimConfig(
         geometry="quarter",    # quarter: [0, 0.3]^2 (canonical, default) | full: [0, 0.6]^2 with the diamond
         h_factor=1.3,          # h = h_factor * dx (constant)
         stills="0.2,0.4,0.6",  # times of the PNG stills and of the paper's figures (must be frame times)
-        p_range="0.1,1.1",     # colour limits of pressure frames (fixed per run, so frames compare)
-        rho_range="0.1,1.6",   # colour limits of density frames
+        p_range="0.1,1.6",     # colour limits of pressure frames (fixed per run, so frames compare)
+        rho_range="0.1,1.25",  # colour limits of density frames
         res=320,               # frame resolution in pixels per side
     ),
 )

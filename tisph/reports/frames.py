@@ -21,7 +21,9 @@ class FrameSink:
         side = res or int(cfg.options.get("res", 320))
         self.res = (side, side)
         self.interp = FieldInterpolator(cfg.box_lo, cfg.box_hi, self.res, kernel_name=cfg.kernel)
-        self.renderer = make_renderer(renderer_name, box_lo=cfg.box_lo, box_hi=cfg.box_hi, res=self.res)
+        frame = int(cfg.options.get("frame_px", 640))  # frame width in pixels (the picture, not the field grid)
+        self.renderer = make_renderer(renderer_name, box_lo=cfg.box_lo, box_hi=cfg.box_hi,
+                                      res=(frame, frame * 7 // 8))
         self.ranges = {key: parse_floats(cfg.options[opt]) if opt in cfg.options else None
                        for _, key, opt in FIELDS}
         self.still_times = parse_floats(cfg.options.get("stills", ""))
