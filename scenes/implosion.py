@@ -78,7 +78,10 @@ def inside_diamond(cfg, x):
 def symmetry_error(state):
     """problems.md §4: max_i |q_i - q(mirror of i across x = y)| / max|q|, the larger over p and rho."""
     from tisph.analysis.metrics import symmetry_error as sym
-    return max(sym(state["x"], state["p"]), sym(state["x"], state["rho"]))
+    # mirror partners are matched by position: to 1e-9 of the box in f64, 2e-5 in f32 (unit round-off 6e-8
+    # accumulated over the steps of a run)
+    tol = 1e-9 if state["x"].dtype == np.float64 else 2e-5
+    return max(sym(state["x"], state["p"], tol), sym(state["x"], state["rho"], tol))
 
 
 def exact_diagonal(cfg, s, t):

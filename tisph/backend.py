@@ -54,8 +54,30 @@ def init(arch="cpu", fp="f64", *, threads=None, debug=False, fast_math=None):
     ran_name = {ti.x64: "cpu", ti.arm64: "cpu", ti.vulkan: "vulkan", ti.cuda: "cuda"}.get(ran, str(ran))
     if ran_name != arch:
         raise BackendError(f"asked for {arch!r} but Taichi started {ran_name!r}")
+    if bits == 64 and ran_name != "cpu":
+        _require_f64(ti, ran_name)
     _current = dict(arch=ran_name, fp=f"f{bits}", fast_math=kw["fast_math"], taichi=".".join(map(str, ti.__version__)))
     return dict(_current)
+
+
+def _require_f64(ti, arch):
+    """f64 on a GPU needs device support (Vulkan: shaderFloat64): compile and run one f64 kernel, so that a
+    device without it is a clear error here and not a failure deep inside the first pass."""
+    from .errors import BackendError
+    probe = ti.field(ti.f64, shape=2)
+
+    @ti.kernel
+    def twice():
+        for i in range(2):
+            probe[i] = ti.sqrt(2.0 + ti.cast(i, ti.f64)) * 1.0000000000000002
+
+    try:
+        twice()
+        ok = abs(float(probe[0]) - 2.0 ** 0.5) < 1e-15
+    except Exception as exc:  # compilation or launch failure on the device
+        raise BackendError(f"backend {arch!r} has no usable f64 on this device ({exc}); use --fp f32") from None
+    if not ok:
+        raise BackendError(f"backend {arch!r} computed f64 with f32 precision here; use --fp f32")
 
 
 def current():

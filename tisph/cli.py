@@ -34,8 +34,8 @@ def build_parser():
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a config key")
     p.add_argument("--restart", help="continue from a snapshot .npz written by an earlier run")
     p.add_argument("--quiet", action="store_true", help="no progress bar or table")
-    p.add_argument("--live", action="store_true",
-                   help="show the running simulation in a window (needs a display; else the run goes on headless)")
+    p.add_argument("--live", action="store_true", help="show the running simulation in a window (needs a "
+                   "display; without one the run goes on headless)")
     return p
 
 

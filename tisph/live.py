@@ -23,9 +23,9 @@ import numpy as np
 
 from .errors import BackendError
 
-BUDGET = 0.05          # share of the run time spent drawing, aimed at (measured, adapted after each update)
+BUDGET = 0.04          # share of the run time spent drawing, aimed at (limit 10 %: margin for a busy machine)
 MAX_FPS = 30.0         # updates per second at most (a screen shows no more)
-EMA = 0.3              # weight of the newest sample in the step-time and draw-cost averages
+EMA = 0.3              # weight of the newest sample in the step-time average
 PROBE_TIMEOUT_S = 60   # the child that tries a window: Taichi import + GGUI start take ~1 s
 
 _PROBE = """
@@ -105,14 +105,17 @@ class LiveView:
         self.updates = 0
         self.draw_s = 0.0         # time spent drawing during the run
         self.run_s = 0.0          # run time covered by the hook (steps + drawing)
-        self._cost = None         # average draw cost [s]
+        self._costs = []          # the last few draw costs [s] (their median sets `every`)
         self._step = None         # average time per step without drawing [s]
         self._since = 0
         self._last = None
         self._method = ""
         self._closed = False
         t0 = time.perf_counter()
-        self._draw(st, 0.0, 0, "initial state")
+        self._draw(st, 0.0, 0, "initial state")   # compiles the kernels
+        t1 = time.perf_counter()
+        self._draw(st, 0.0, 0, "initial state")   # the cost of an update, before any is drawn in the run
+        self._costs.append(time.perf_counter() - t1)
         self.warmup_s = time.perf_counter() - t0
         atexit.register(self._destroy)   # a run that raises still closes the window (and imgui.ini's cwd)
 
@@ -163,7 +166,13 @@ class LiveView:
             self._step = dt if self._step is None else (1 - EMA) * self._step + EMA * dt
         self._last = now
         self._since += 1
-        if self._since < self.every or self._step is None:
+        if self._step is None:
+            return
+        # steps per update so that drawing takes BUDGET of the time; the median of the last costs ignores
+        # a one-off (a first to_numpy compiling, a busy moment)
+        cost = float(np.median(self._costs))
+        self.every = max(1, math.ceil(cost / (BUDGET * self._step)), math.ceil(1.0 / (MAX_FPS * self._step)))
+        if self._since < self.every:
             return
         self._draw(sim.state(order="memory"), sim.t, sim.steps, self._method)
         cost = time.perf_counter() - now
@@ -171,9 +180,7 @@ class LiveView:
         self.run_s += cost
         self.updates += 1
         self._since = 0
-        self._cost = cost if self._cost is None else (1 - EMA) * self._cost + EMA * cost
-        self.every = max(1, math.ceil(self._cost / (BUDGET * self._step)),
-                         math.ceil(1.0 / (MAX_FPS * self._step)))
+        self._costs = (self._costs + [cost])[-5:]
         self._last = time.perf_counter()   # the next step's time starts after the drawing
         if not self.window.running:        # closed by the user
             self._destroy()
@@ -193,7 +200,8 @@ class LiveView:
         if was_open and not self.quiet:
             share = self.draw_s / self.run_s if self.run_s > 0 else 0.0
             w, h = self.frame.frame_size
-            print(f"tisph: --live: window {w}x{h}, {self.updates} updates (every {self.every} steps at the "
-                  f"end), {100 * share:.1f} % of {self.run_s:.2f} s run time; first picture and compilation "
+            updates = f"{self.updates} update{'' if self.updates == 1 else 's'}"
+            print(f"tisph: --live: window {w}x{h}, {updates} (every {self.every} steps at the end), "
+                  f"{100 * share:.1f} % of {self.run_s:.2f} s run time; first picture and compilation "
                   f"{self.warmup_s:.2f} s before the run", file=sys.stderr)
         return dict(updates=self.updates, every=self.every, draw_s=self.draw_s, run_s=self.run_s)

@@ -25,9 +25,11 @@ class CellGrid:
         self.box_hi = np.asarray(box_hi, float)
         self.n_real = n_real
         self.max_cells = int(max_cells)
+        # floats before ints: on Vulkan (lavapipe, Taichi 1.7.4) an f64 0-d field declared after a 0-d i32
+        # vector overlapped that vector's second component (the low word of inv_width landed in ncell[1])
         self.lo = ti.Vector.field(dim, float, shape=())     # lower corner of the cell grid
-        self.ncell = ti.Vector.field(dim, ti.i32, shape=())  # cells per axis in use
         self.inv_width = ti.field(float, shape=())           # 1 / cell width (same on every axis)
+        self.ncell = ti.Vector.field(dim, ti.i32, shape=())  # cells per axis in use
         self.count = ti.field(ti.i32, shape=self.max_cells)
         self.start = ti.field(ti.i32, shape=self.max_cells + 1)   # reals of cell c: [start[c], start[c+1])
         self.gcount = ti.field(ti.i32, shape=self.max_cells)
@@ -52,9 +54,14 @@ class CellGrid:
             width *= 1.05
         width = float(np.max(ext / n))  # every cell at least `radius` wide along every axis
         self.width, self.cells_in_use = width, int(np.prod(n))
-        self.lo[None] = lo.tolist()
-        self.ncell[None] = [int(k) for k in n]
-        self.inv_width[None] = 1.0 / width
+        self._set_geometry(np.asarray(lo, np.float64), np.asarray(n, np.int32), 1.0 / width)
+
+    @ti.kernel
+    def _set_geometry(self, lo: ti.types.ndarray(), n: ti.types.ndarray(), inv_width: float):
+        for d in ti.static(range(self.dim)):
+            self.lo[None][d] = lo[d]
+            self.ncell[None][d] = n[d]
+        self.inv_width[None] = inv_width
 
     @ti.func
     def cell_coords(self, x):

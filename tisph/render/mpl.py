@@ -18,7 +18,7 @@ from ..errors import TisphError
 _BLOCK = 16  # frame sizes are multiples of this (video.py's macro_block_size)
 
 
-def _round_up(n, k=_BLOCK):
+def round_up_block(n, k=_BLOCK):
     return int(-(-int(n) // k) * k)
 
 
@@ -33,7 +33,7 @@ def _fill_box(image, box_lo, box_hi):
     return xs, ys, np.pad(np.asarray(image, float), 1, mode="edge")
 
 
-def _levels(levels, vmin, vmax):
+def contour_levels(levels, vmin, vmax):
     """Filled-contour levels. A flat range (vmin == vmax, e.g. limits taken from a uniform field) is widened
     by 0.1 % so the frame still draws; reversed or non-finite limits are an error."""
     if vmin is None or vmax is None or not np.isfinite([vmin, vmax]).all() or vmax < vmin:
@@ -72,7 +72,7 @@ class MplContourRenderer:
                  dpi=100, lines=True):
         self.box_lo = np.asarray(box_lo, float).reshape(2)
         self.box_hi = np.asarray(box_hi, float).reshape(2)
-        self.frame_size = (_round_up(res[0]), _round_up(res[1]))   # (W, H) in pixels
+        self.frame_size = (round_up_block(res[0]), round_up_block(res[1]))   # (W, H) in pixels
         self.levels, self.cmap, self.lines, self.dpi = levels, cmap, bool(lines), dpi
         w, h = self.frame_size
         self.fig = Figure(figsize=(w / dpi, h / dpi), dpi=dpi)
@@ -95,7 +95,7 @@ class MplContourRenderer:
         image = np.asarray(image2d, float)
         if image.ndim != 2:
             raise TisphError(f"the contour renderer needs a 2D image, got shape {image.shape}")
-        levels = _levels(self.levels, vmin, vmax)
+        levels = contour_levels(self.levels, vmin, vmax)
         self.ax.clear()
         self.cax.clear()
         cs = _contours(self.ax, image, self.box_lo, self.box_hi, levels, self.cmap, self.lines)
@@ -107,6 +107,18 @@ class MplContourRenderer:
         if rgb.shape != (h, w, 3):  # guards the fixed-size promise the MP4 writer relies on
             raise TisphError(f"matplotlib drew a {rgb.shape[1]}x{rgb.shape[0]} frame instead of {w}x{h}")
         return rgb
+
+
+def contour_colours(cmap, levels):
+    """(len(levels) + 1, 3) RGB in 0..1: [under, band 0, ..., band n-1, over], as matplotlib's contourf with
+    extend="both" colours them (ContourSet._process_colors: map(norm(mid-level)), norm from the first to the
+    last level). Used by the tiui renderer, once per renderer, so that it needs no matplotlib per frame."""
+    import matplotlib
+    cm = matplotlib.colormaps[cmap] if isinstance(cmap, str) else cmap
+    lv = np.asarray(levels, float)
+    mids = (0.5 * (lv[:-1] + lv[1:]) - lv[0]) / (lv[-1] - lv[0])
+    rgba = np.vstack([cm.get_under(), cm(mids), cm.get_over()])
+    return np.asarray(rgba[:, :3], float)
 
 
 def _save(fig, path, dpi):
@@ -123,7 +135,7 @@ def panel_figure(images, path, field_name, vmin, vmax, *, box_lo=(0.0, 0.0), box
     missing (method, time) (e.g. a run that failed earlier) is drawn as an empty panel marked "no data"."""
     methods = list(dict.fromkeys(k[0] for k in images))
     times = sorted({k[1] for k in images})
-    lv = _levels(levels, vmin, vmax)
+    lv = contour_levels(levels, vmin, vmax)
     box_lo, box_hi = np.asarray(box_lo, float), np.asarray(box_hi, float)
     aspect = (box_hi[1] - box_lo[1]) / (box_hi[0] - box_lo[0])
     fig = Figure(figsize=(panel_inches * len(times) + 1.2, panel_inches * aspect * len(methods) + 0.6),

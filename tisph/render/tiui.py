@@ -1,7 +1,7 @@
 """Contour frames drawn with ti.ui (GGUI), headless: the "tiui" renderer, and the frame that `--live` shows.
 
 The same frames as render/mpl.py, with no matplotlib call per frame:
-  * the field is banded at the contour levels of `mpl._levels` (the same function, so the same levels), each
+  * the field is banded at the contour levels of `mpl.contour_levels` (the same function, so the same levels), each
     band in the colour matplotlib's contourf gives it: the colour map at the band's mid-level, normalised by
     the first and last level; values below/above the limits take the map's under/over colours (mpl's
     `extend="both"`). The colours are sampled from the colour map once, at construction;
@@ -37,22 +37,12 @@ TEXT_PX = 11           # font size of title and ticks, in pixels
 EXTEND_FRAC = 0.05     # length of each under/over triangle, as a fraction of the bar (mpl's extendfrac)
 
 
-def colour_table(cmap, levels):
-    """(len(levels) + 1, 3) RGB in 0..1: [under, band 0, ..., band n-1, over], as matplotlib's contourf with
-    extend="both" colours them (ContourSet._process_colors: map(norm(mid-level)), norm from the first to the
-    last level). The only matplotlib call of this module, made once per renderer."""
-    import matplotlib
-    cm = matplotlib.colormaps[cmap] if isinstance(cmap, str) else cmap
-    lv = np.asarray(levels, float)
-    mids = (0.5 * (lv[:-1] + lv[1:]) - lv[0]) / (lv[-1] - lv[0])
-    rgba = np.vstack([cm.get_under(), cm(mids), cm.get_over()])
-    return np.asarray(rgba[:, :3], float)
-
-
 def rgb_from_buffer(buf):
-    """GGUI's (W, H, 4) float read-back (y up) -> a top-down (H, W, 3) uint8 picture."""
-    rgb = np.rint(np.clip(np.asarray(buf)[..., :3], 0.0, 1.0) * 255.0).astype(np.uint8)
-    return np.ascontiguousarray(rgb.transpose(1, 0, 2)[::-1])
+    """GGUI's (W, H, 4) float read-back (y up, bytes / 255 of the swapchain image) -> a top-down
+    (H, W, 3) uint8 picture."""
+    a = np.asarray(buf)[..., :3].transpose(1, 0, 2)[::-1] * np.float32(255.0)   # one strided pass
+    a += np.float32(0.5)
+    return np.clip(a, 0.0, 255.0, out=a).astype(np.uint8)
 
 
 # ---------------------------------------------------------------- text (Pillow) -> alpha mask
@@ -62,7 +52,10 @@ class _Text:
     def __init__(self, size):
         from PIL import ImageFont
         self.w, self.h = size
-        self.font = ImageFont.load_default(size=TEXT_PX)
+        try:
+            self.font = ImageFont.load_default(size=TEXT_PX)   # scalable (Pillow >= 10.1 with FreeType)
+        except TypeError:
+            self.font = ImageFont.load_default()               # older Pillow: its fixed bitmap font
 
     def new(self):
         from PIL import Image
@@ -91,17 +84,17 @@ class ContourFrame:
 
     def __init__(self, box_lo=(0.0, 0.0), box_hi=(1.0, 1.0), res=(640, 512), levels=20, cmap="viridis", *,
                  lines=True, text=True, bar=True):
-        from .mpl import _levels, _round_up   # the mpl renderer's own level and frame-size rules
-        self._level_rule = _levels
+        from .mpl import contour_colours, contour_levels, round_up_block  # the mpl renderer's own rules
+        self._level_rule = contour_levels
         self.box_lo = np.asarray(box_lo, float).reshape(2)
         self.box_hi = np.asarray(box_hi, float).reshape(2)
         if not np.all(self.box_hi > self.box_lo):
             raise TisphError(f"render box needs box_hi > box_lo, got {self.box_lo} .. {self.box_hi}")
-        self.frame_size = (_round_up(res[0]), _round_up(res[1]))
+        self.frame_size = (round_up_block(res[0]), round_up_block(res[1]))
         self.levels, self.cmap, self.lines = levels, cmap, bool(lines)
-        unit = _levels(levels, 0.0, 1.0)           # the level count is fixed; only the values move per frame
-        self.n_levels = len(unit)
-        if self.n_levels < 2:
+        unit = contour_levels(levels, 0.0, 1.0)           # the level count is fixed; only the values move per frame
+        self.ncontour_levels = len(unit)
+        if self.ncontour_levels < 2:
             raise TisphError(f"contour frames need at least 2 levels, got {levels!r}")
         w, h = self.frame_size
         self.axes = self._layout(w, h)
@@ -110,9 +103,7 @@ class ContourFrame:
         # compile-time constants of the kernels (Python floats of a data_oriented object)
         self._ax = (float(ax0), float(ay0), float(aw), float(ah))
         self._bx = tuple(float(v) for v in (self.bar or (-1.0, -1.0, 0.0, 0.0)))   # no bar: an empty box
-        self._lo = (float(self.box_lo[0]), float(self.box_lo[1]))
-        self._ext = tuple(float(v) for v in (self.box_hi - self.box_lo))
-        self._nl = int(self.n_levels)
+        self._nl = int(self.ncontour_levels)
         self._lines = int(self.lines)
         self._dark = float(LINE_DARKEN)
         self._efrac = float(EXTEND_FRAC)
@@ -123,10 +114,10 @@ class ContourFrame:
         fb.dense(ti.ij, (w, h)).place(self.frame, self.band, self.alpha)
         self.level_values = ti.field(float)           # the contour levels of the current frame
         self.ctab = ti.Vector.field(3, ti.f32)        # [under, bands..., over] colours, 0..1
-        fb.dense(ti.i, self.n_levels).place(self.level_values)
-        fb.dense(ti.i, self.n_levels + 1).place(self.ctab)
+        fb.dense(ti.i, self.ncontour_levels).place(self.level_values)
+        fb.dense(ti.i, self.ncontour_levels + 1).place(self.ctab)
         self._tree = fb.finalize()
-        self.colours = colour_table(cmap, unit)       # float RGB, for tests and the bar
+        self.colours = contour_colours(cmap, unit)       # float RGB, for tests and the bar
         self.ctab.from_numpy(self.colours.astype(np.float32))   # quantised once, in _paint
         self._images = {}                             # image shape -> Taichi field holding it
         self._text = _Text(self.frame_size) if text else None
@@ -139,13 +130,6 @@ class ContourFrame:
         scale = min((right - left) / ext[0], (top - bottom) / ext[1])
         aw, ah = ext[0] * scale, ext[1] * scale
         return (left + 0.5 * (right - left - aw), bottom + 0.5 * (top - bottom - ah), aw, ah)
-
-    def pixel_of(self, x, y):
-        """(row from the top, column) of the frame pixel that shows box point (x, y)."""
-        ax0, ay0, aw, ah = self.axes
-        col = ax0 + (np.asarray(x) - self.box_lo[0]) / (self.box_hi[0] - self.box_lo[0]) * aw
-        up = ay0 + (np.asarray(y) - self.box_lo[1]) / (self.box_hi[1] - self.box_lo[1]) * ah
-        return (self.frame_size[1] - 1 - np.floor(up)).astype(int), np.floor(col).astype(int)
 
     # ------------------------------------------------------------ kernels
     @ti.kernel
@@ -228,7 +212,8 @@ class ContourFrame:
     def _image_fields(self, image):
         """The image (NaN -> 0) and its finite mask, uploaded into fields kept per image shape."""
         if image.shape not in self._images:
-            self._images[image.shape] = (ti.field(float, shape=image.shape), ti.field(ti.i32, shape=image.shape))
+            self._images[image.shape] = (ti.field(float, shape=image.shape),      # values, NaN -> 0
+                                         ti.field(ti.i32, shape=image.shape))     # 1 where finite
         f, ok = self._images[image.shape]
         finite = np.isfinite(image)
         f.from_numpy(np.where(finite, image, 0.0).astype(self._np_fp()))
@@ -271,7 +256,7 @@ class ContourFrame:
         for k, v in zip(idx, vals):
             row = h - (by0 + e + (bh - 2 * e) * k / n)
             img.paste(255, (int(bx0 + bw), int(row), int(bx0 + bw + 3), int(row) + 1))   # tick mark
-            text = f"{v:.3g}"
+            text = f"{v:.4g}"
             self._text.put(img, text, bx0 + bw + 5, row, anchor="lm")
             right = max(right, self._text.font.getlength(text))
         self._text.put(img, label, bx0 + bw + 8 + right, h - (by0 + 0.5 * bh), rotate=True)
@@ -280,8 +265,8 @@ class ContourFrame:
         """Fill `frame` with the contours of `image2d` ((ny, nx), row 0 at box_lo[1]; None: axes, bar and
         text only, e.g. for particles drawn over it)."""
         levels = self._level_rule(self.levels, vmin, vmax)
-        if len(levels) != self.n_levels:
-            raise TisphError(f"expected {self.n_levels} contour levels, got {len(levels)}")
+        if len(levels) != self.ncontour_levels:
+            raise TisphError(f"expected {self.ncontour_levels} contour levels, got {len(levels)}")
         self.level_values.from_numpy(levels.astype(self._np_fp()))
         if image2d is not None:
             image = np.asarray(image2d, float)

@@ -1,0 +1,126 @@
+"""`--live`: a window on an X display (a private Xvfb here) while the run completes, and with no display one
+clear line and a headless run."""
+import ctypes
+import ctypes.util
+import os
+import select
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+# .ci/run installs xvfb beside the Vulkan driver and sets this: there a missing Xvfb is a failure
+REQUIRE = os.environ.get("TISPH_REQUIRE_VULKAN") == "1"
+# a small implosion, long enough (about 250 steps) for the window to be updated during the run
+RUN = [str(ROOT / "scenes" / "implosion.py"), "--method", "riemann", "--n", "21", "--t-end", "0.25",
+       "--frames", "1", "--renderer", "none"]
+
+
+@pytest.fixture(scope="module")
+def xvfb():
+    """A private X server; yields its DISPLAY (Xvfb picks a free display number and reports it)."""
+    exe = shutil.which("Xvfb")
+    if exe is None:
+        if REQUIRE:
+            pytest.fail("TISPH_REQUIRE_VULKAN=1 but Xvfb is not installed")
+        pytest.skip("Xvfb is not installed (Debian: xvfb)")
+    rfd, wfd = os.pipe()
+    proc = subprocess.Popen([exe, "-displayfd", str(wfd), "-screen", "0", "1024x768x24", "-nolisten", "tcp"],
+                            pass_fds=(wfd,), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    os.close(wfd)
+    try:
+        ready, _, _ = select.select([rfd], [], [], 30)
+        number = os.read(rfd, 64).decode().strip() if ready else ""
+        if not number:
+            pytest.fail("Xvfb did not report a display within 30 s")
+        yield f":{number}"
+    finally:
+        os.close(rfd)
+        proc.terminate()
+        proc.wait(timeout=30)
+
+
+def _top_level_names(display):
+    """Names of the top-level windows on `display` (libX11 through ctypes), or None without libX11."""
+    path = ctypes.util.find_library("X11")
+    if path is None:
+        return None
+    x = ctypes.CDLL(path)
+    x.XOpenDisplay.restype, x.XOpenDisplay.argtypes = ctypes.c_void_p, [ctypes.c_char_p]
+    x.XDefaultRootWindow.restype, x.XDefaultRootWindow.argtypes = ctypes.c_ulong, [ctypes.c_void_p]
+    x.XQueryTree.argtypes = [ctypes.c_void_p, ctypes.c_ulong, ctypes.POINTER(ctypes.c_ulong),
+                             ctypes.POINTER(ctypes.c_ulong), ctypes.POINTER(ctypes.POINTER(ctypes.c_ulong)),
+                             ctypes.POINTER(ctypes.c_uint)]
+    x.XFetchName.argtypes = [ctypes.c_void_p, ctypes.c_ulong, ctypes.POINTER(ctypes.c_char_p)]
+    x.XCloseDisplay.argtypes = [ctypes.c_void_p]
+    dpy = x.XOpenDisplay(display.encode())
+    if not dpy:
+        return []
+    try:
+        root, parent = ctypes.c_ulong(), ctypes.c_ulong()
+        children, n = ctypes.POINTER(ctypes.c_ulong)(), ctypes.c_uint()
+        x.XQueryTree(dpy, x.XDefaultRootWindow(dpy), ctypes.byref(root), ctypes.byref(parent),
+                     ctypes.byref(children), ctypes.byref(n))
+        names = []
+        for k in range(n.value):
+            name = ctypes.c_char_p()
+            if x.XFetchName(dpy, children[k], ctypes.byref(name)) and name.value:
+                names.append(name.value.decode(errors="replace"))
+        return names
+    finally:
+        x.XCloseDisplay(dpy)
+
+
+def _run(*extra, env, cwd):
+    return subprocess.Popen([sys.executable, "-m", "tisph", *RUN, *extra], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, cwd=cwd, env=env)
+
+
+def test_live_window_under_xvfb(xvfb, tmp_path):
+    # Given an X display (Xvfb) and a small implosion run with --live
+    env = dict(os.environ, DISPLAY=xvfb)
+    proc = _run("--live", "--out", "out", env=env, cwd=tmp_path)
+    # When it runs, the X server is asked which top-level windows exist
+    seen = set()
+    while proc.poll() is None:
+        seen.update(_top_level_names(xvfb) or [])
+        time.sleep(0.05)
+    out, err = proc.communicate()
+    # Then the run completes and its outputs exist
+    assert proc.returncode == 0, err
+    assert (tmp_path / "out" / "riemann" / "snapshot_0000.npz").is_file()
+    # and a window named "tisph" was open on the display (where libX11 can be loaded to ask)
+    if _top_level_names(xvfb) is not None:
+        assert "tisph" in seen, (seen, err)
+    # and the summary line says it was updated during the run, drawing a small share of the run time (the
+    # rule aims at 4 %; the 1-2 updates of a 0.5 s run on a shared machine measure it loosely, hence 25 %)
+    line = [ln for ln in err.splitlines() if ln.startswith("tisph: --live: window")]
+    assert len(line) == 1, err
+    words = line[0].replace("update ", "updates ").split()
+    updates = int(words[words.index("updates") - 1])
+    share = float(words[words.index("%") - 1])
+    assert updates >= 1 and share < 25.0, line[0]
+    # and no imgui.ini was left in the working directory
+    assert not (tmp_path / "imgui.ini").exists()
+
+
+@pytest.mark.parametrize("display", [None, ":7391"], ids=["unset", "no-server"])
+def test_live_without_a_display_runs_headless(tmp_path, display):
+    # Given no display: DISPLAY unset, or set to a display where no X server listens
+    env = {k: v for k, v in os.environ.items() if k != "DISPLAY"}
+    if display:
+        env["DISPLAY"] = display
+    # When a run asks for --live
+    proc = _run("--live", "--quiet", "--out", "out", env=env, cwd=tmp_path)
+    out, err = proc.communicate(timeout=600)
+    # Then it completes headless, with one clear line about the window and nothing else on stderr
+    assert proc.returncode == 0, err
+    assert (tmp_path / "out" / "riemann" / "snapshot_0000.npz").is_file()
+    lines = [ln for ln in err.splitlines() if ln.strip() and not ln.startswith("[Taichi]")]
+    assert len(lines) == 1, err
+    assert lines[0].startswith("tisph: --live: ") and lines[0].endswith("the run goes on headless")
+    assert ("DISPLAY is not set" if display is None else f"DISPLAY={display}") in lines[0]
