@@ -26,17 +26,21 @@ class FailureCheck:
             ok = ((ti.bit_cast(q, ti.i32) >> 23) & 0xFF) != 0xFF
         return ok
 
+    @ti.func
+    def is_bad(self, r: ti.template(), i):
+        ok = self._finite(r.rho[i]) & self._finite(r.u[i]) & self._finite(r.p[i])
+        ok = ok & (r.rho[i] > 0.0) & (r.u[i] >= 0.0) & (r.p[i] >= 0.0)
+        for d in ti.static(range(self.dim)):
+            ok = ok & self._finite(r.x[i][d]) & self._finite(r.v[i][d])
+            if ti.static(self.walls[d]):
+                ok = ok & (r.x[i][d] >= self.lo[d]) & (r.x[i][d] <= self.hi[d])
+        return not ok
+
     @ti.kernel
     def first_bad(self, r: ti.template()) -> ti.i32:
         bad = r.n
         for i in range(r.n):
-            ok = self._finite(r.rho[i]) & self._finite(r.u[i]) & self._finite(r.p[i])
-            ok = ok & (r.rho[i] > 0.0) & (r.u[i] >= 0.0) & (r.p[i] >= 0.0)
-            for d in ti.static(range(self.dim)):
-                ok = ok & self._finite(r.x[i][d]) & self._finite(r.v[i][d])
-                if ti.static(self.walls[d]):
-                    ok = ok & (r.x[i][d] >= self.lo[d]) & (r.x[i][d] <= self.hi[d])
-            if not ok:
+            if self.is_bad(r, i):
                 ti.atomic_min(bad, i)
         return -1 if bad == r.n else bad
 

@@ -15,19 +15,29 @@ class Leapfrog:
     name = "kdk"
 
     @ti.kernel
-    def kick_drift(self, r: ti.template(), dt: float):
+    def kick_drift(self, r: ti.template(), walls: ti.template(), dt: float) -> ti.i32:
+        """Half kick, drift, predictor; then walls.reflect_i (walls.py "Crossing"). Returns the number of
+        particles that crossed a wall. One kernel: launches cost ~0.15 ms each at small N."""
+        crossed = 0
         for i in range(r.n):
             r.v_half[i] = r.v[i] + 0.5 * dt * r.a[i]
             r.u_half[i] = r.u[i] + 0.5 * dt * r.du[i]
             r.x[i] = r.x[i] + dt * r.v_half[i]
             r.v[i] = r.v[i] + dt * r.a[i]      # predictor: the velocity the force pass sees
             r.u[i] = r.u[i] + dt * r.du[i]
+            crossed += walls.reflect_i(r, i)
+        return crossed
 
     @ti.kernel
-    def kick(self, r: ti.template(), dt: float):
+    def kick(self, r: ti.template(), check: ti.template(), dt: float) -> ti.i32:
+        """Second half kick; then the failure check (failure.py); returns the first bad index or -1."""
+        bad = r.n
         for i in range(r.n):
             r.v[i] = r.v_half[i] + 0.5 * dt * r.a[i]
             r.u[i] = r.u_half[i] + 0.5 * dt * r.du[i]
+            if check.is_bad(r, i):
+                ti.atomic_min(bad, i)
+        return -1 if bad == r.n else bad
 
     @ti.func
     def cfl_dt_i(self, r: ti.template(), i, cfl):

@@ -48,7 +48,6 @@ class Simulation:
         self.ghosts = GhostParticles(cfg.dim, 16)
         self.ghosts = self._ghosts_for(radius)
         self.t, self.steps, self.dt = 0.0, 0, None
-        self.has_walls = any(cfg.walls)
         self.wall_crossings = 0  # particles reflected at a wall so far (walls.py, "Crossing")
         self.n_ghosts = 0
         self._radius = None
@@ -96,19 +95,18 @@ class Simulation:
         self._after_forces()
 
     def step(self, dt):
-        self.integrator.kick_drift(self.reals, dt)
-        if self.has_walls:
-            self.wall_crossings += self.walls.reflect(self.reals)
+        self.wall_crossings += self.integrator.kick_drift(self.reals, self.walls, dt)
         self._neighbours()
         self._evaluate()
-        self.integrator.kick(self.reals, dt)
+        bad = self.integrator.kick(self.reals, self.check, dt)
         self.t += dt
         self.steps += 1
-        self._raise_if_failed()
+        self._raise_if_failed(bad)
         self._after_forces()
 
-    def _raise_if_failed(self):
-        bad = self.check.first_bad(self.reals)
+    def _raise_if_failed(self, bad=None):
+        if bad is None:
+            bad = self.check.first_bad(self.reals)
         if bad >= 0:
             field, value = self.check.diagnose(self.reals, bad, self.eos)
             ident = int(self.reals.ident[bad])

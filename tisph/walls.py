@@ -11,7 +11,7 @@ Crossing. Ghosts alone do not keep every particle inside: the repulsion between 
 vanishes as the two meet at the wall (grad W(0) = 0 for every kernel here), and in the implosion the first
 layer at the diaphragm-wall junction reaches the wall within ~40 steps at any resolution. In the mirrored
 system (e.g. the full implosion box, where the wall is a symmetry line) that is two particles passing each
-other, which SPH allows. `reflect` continues exactly that symmetry: a particle that crossed a wall during the
+other, which SPH allows. `reflect_i` (called in the drift) continues exactly that symmetry: a particle that crossed a wall during the
 drift is replaced by its image (position mirrored, normal velocity components reversed), so a walled box
 evolves exactly as the corresponding quadrant of the mirrored system. Crossings are counted and reported in
 diagnostics.csv; a particle still outside after the reflection is a failure (spec §10).
@@ -50,27 +50,24 @@ class MirrorWalls:
                 w[d] = -v[d]
         return w
 
-    @ti.kernel
-    def reflect(self, r: ti.template()) -> ti.i32:
-        """Mirror particles that crossed a wall back inside, with the normal components of their velocities
-        (half-kicked and predicted) reversed; returns how many crossed."""
+    @ti.func
+    def reflect_i(self, r: ti.template(), i):
+        """Mirror particle i back inside if it crossed a wall, with the normal components of its velocities
+        (half-kicked and predicted) reversed; returns 1 if it crossed, else 0."""
+        flip = ti.Vector.zero(ti.i32, self.dim)
         crossed = 0
-        for i in range(r.n):
-            flip = ti.Vector.zero(ti.i32, self.dim)
-            any_flip = 0
-            for d in ti.static(range(self.dim)):
-                if ti.static(self.walls[d]):
-                    if r.x[i][d] < self.lo[d]:
-                        flip[d] = 1
-                        any_flip = 1
-                    elif r.x[i][d] > self.hi[d]:
-                        flip[d] = 2
-                        any_flip = 1
-            if any_flip:
-                r.x[i] = self.mirror(r.x[i], flip)
-                r.v[i] = self.reflect_velocity(r.v[i], flip)
-                r.v_half[i] = self.reflect_velocity(r.v_half[i], flip)
-                crossed += 1
+        for d in ti.static(range(self.dim)):
+            if ti.static(self.walls[d]):
+                if r.x[i][d] < self.lo[d]:
+                    flip[d] = 1
+                    crossed = 1
+                elif r.x[i][d] > self.hi[d]:
+                    flip[d] = 2
+                    crossed = 1
+        if crossed:
+            r.x[i] = self.mirror(r.x[i], flip)
+            r.v[i] = self.reflect_velocity(r.v[i], flip)
+            r.v_half[i] = self.reflect_velocity(r.v_half[i], flip)
         return crossed
 
     @ti.kernel
