@@ -179,6 +179,12 @@ def run_one(a):
         row.update(t_sim_init_s=t_sim_init, t_warm_steps_s=warm, pairs=int(sim.count_pairs()))
         print(json.dumps(row), flush=True)
         return
+    # checksums after the two warm-up steps (before any timing), to compare code variants
+    d = sim.reals.to_numpy(("rho", "a", "du", "vsig"))
+    chk = dict(rho_mean=float(d["rho"].astype(np.float64).mean()),
+               a_rms=float(np.sqrt((d["a"].astype(np.float64) ** 2).sum(axis=1).mean())),
+               du_mean=float(d["du"].astype(np.float64).mean()),
+               vsig_max=float(d["vsig"].astype(np.float64).max()))
     t0 = time.perf_counter()
     pairs = sim.count_pairs()
     t_count = time.perf_counter() - t0
@@ -210,11 +216,6 @@ def run_one(a):
     t_den, t_for, t_nb, t_step = blk["t_den"], blk["t_for"], blk["t_nb"], blk["t_step"]
     pre_busy, during_busy, load0, load1 = blk["pre_busy"], blk["during_busy"], blk["load0"], blk["load1"]
 
-    d = sim.reals.to_numpy(("rho", "a", "du", "vsig"))
-    chk = dict(rho_mean=float(d["rho"].astype(np.float64).mean()),
-               a_rms=float(np.sqrt((d["a"].astype(np.float64) ** 2).sum(axis=1).mean())),
-               du_mean=float(d["du"].astype(np.float64).mean()),
-               vsig_max=float(d["vsig"].astype(np.float64).max()))
     best = lambda ts: float(min(ts))  # noqa: E731
     med = lambda ts: float(np.median(ts))  # noqa: E731
     tgt = TARGETS[a.fp]
@@ -238,6 +239,8 @@ def run_one(a):
         # integrator kernels: compile ~ init + first step - 2 steady steps
         compile_s=max(t_sim_init + warm[0] - 2.0 * step_best, 0.0),
         pre_busy=pre_busy, during_busy=during_busy, loadavg_before=load0, loadavg_after=load1,
+        t_density_ms_all=[1e3 * t for t in t_den], t_force_ms_all=[1e3 * t for t in t_for],
+        t_step_ms_all=[1e3 * t for t in t_step],
         quiet_waited_s=blk["waited"], blocks=len(blocks), blocks_during_busy=[b["during_busy"] for b in blocks],
         t_total_s=time.perf_counter() - t_start, check=chk)
     print(json.dumps(row), flush=True)
@@ -267,6 +270,9 @@ def ir_scan(folder, fp):
             loops=len(re.findall(r"!llvm\.loop !", text)),
             vector_reduce=len(re.findall(r"@llvm\.vector\.reduce\.\w+\.v\d+", text)) // 2 or
             len(re.findall(r"llvm\.vector\.reduce", text)),
+            # gathers mean the loop's loads are strided (one cache line per lane): AoS field layout
+            gathers=len(re.findall(r"= call <\d+ x \w+> @llvm\.masked\.gather", text)),
+            wide_loads=len(re.findall(r"load <\d+ x (?:double|float)>", text)),
             vector_fdiv=len(re.findall(r"fdiv (?:fast |reassoc |nnan |ninf |nsz |arcp |contract |afn )*<\d+ x",
                                        text)),
             scalar_fdiv=len(re.findall(r"fdiv (?:fast |reassoc |nnan |ninf |nsz |arcp |contract |afn )*(?:double|"
@@ -302,13 +308,13 @@ def run_ir(a):
             for kernel, rec in scan.items():
                 rows.append(dict(fp=fp, method=method, kernel=kernel, n=n, **rec))
     print("\n| fp | method | kernel | vectorised loop | " + " | ".join(f"<{w}>" for w in ("narrow", "mid", "wide"))
-          + " | vector fdiv | scalar fdiv | fast-math flags | external calls |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+          + " | gathers | wide loads | vector fdiv | scalar fdiv | fast-math flags | external calls |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for r in rows:
         ws = WIDE[r["fp"]]
         print(f"| {r['fp']} | {r['method']} | {r['kernel']} | {'yes' if r['vectorised'] else 'no'} "
               f"({r['vector_loops']} of {r['loops']} loops) | " + " | ".join(f"{ws[i]}: {r[f'<{ws[i]}>']}" for i in range(3))
-              + f" | {r['vector_fdiv']} | {r['scalar_fdiv']} | {'yes' if r['fast_flags'] else 'no'} | "
+              + f" | {r['gathers']} | {r['wide_loads']} | {r['vector_fdiv']} | {r['scalar_fdiv']} | {'yes' if r['fast_flags'] else 'no'} | "
               f"{', '.join(r['external_calls']) or '-'} |")
     return rows
 
@@ -349,6 +355,8 @@ def main(argv=None):
     p.add_argument("--ir", action="store_true", help="only the LLVM IR vectorisation check (small N)")
     p.add_argument("--keep-ir", default=None, help="(--ir) copy the density/force .ll files into this folder")
     p.add_argument("--out", default=str(ROOT / "renders" / "bench" / "pair_throughput.json"))
+    p.add_argument("--merge", action="store_true",
+                   help="keep the rows already in --out for configurations not run now (re-run single ones)")
     p.add_argument("--one", action="store_true", help=argparse.SUPPRESS)
     p.add_argument("--compile-only", action="store_true", help=argparse.SUPPRESS)
     a = p.parse_args(argv)
@@ -394,6 +402,11 @@ def main(argv=None):
                           f"[{time.perf_counter() - t0:.0f} s]", file=sys.stderr, flush=True)
     out = Path(a.out)
     out.parent.mkdir(parents=True, exist_ok=True)
+    if a.merge and out.exists():  # keep earlier rows of other configurations; replace those re-run now
+        key = lambda r: (r["n"], r["fp"], r["method"], r["walls"])  # noqa: E731
+        fresh = {key(r) for r in rows}
+        rows = [r for r in json.loads(out.read_text()) if key(r) not in fresh] + rows
+        rows.sort(key=lambda r: (r["n"], r["fp"] != "f64", r["method"], r["walls"]))
     out.write_text(json.dumps(rows, indent=1))
     print(table(rows))
     print(f"\nforce targets: >= 130 Mpairs/s f64, >= 250 f32 (limit 200 / 320; straightforward Taichi ~80). "

@@ -1,0 +1,111 @@
+"""Stability where methods fail (issue 6; problems.md §3, physics.md §7 and §10): the 1D presets of
+scenes/riemann_1d.py, the negative acoustic star pressure of the 123 problem, and `python -m tisph.stability`."""
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from tisph.scene import load_scene
+from tisph.stability import run_one
+
+SCENE = load_scene("scenes/riemann_1d.py")
+PROBLEMS = ("sod", "123", "strong-shock", "wc-blast")
+N = 100  # particles in [0, 1]: the smallest resolution that still has a post-shock plateau in sod (11 right)
+T_JUMP = 0.01  # an early time at which the particles next to the 123 jump are examined
+
+
+@pytest.fixture(scope="module")
+def riemann_runs(cpu64):
+    return {p: run_one(p, "riemann", n=N, keep=(T_JUMP,) if p == "123" else ()) for p in PROBLEMS}
+
+
+@pytest.mark.parametrize("problem", PROBLEMS)
+def test_riemann_completes_with_a_positive_state(riemann_runs, problem):
+    # Given each preset at n = 100 with `riemann` (split p*, physics.md §5) and adaptive h,
+    row, _ = riemann_runs[problem]
+    print(f"{problem}: min rho {row['min_rho']:.3g}, min p {row['min_p']:.3g}, min u {row['min_u']:.3g}, "
+          f"energy drift {row['energy_drift']:.1e}, {row['steps']} steps")
+    # When it runs to the preset's end time, Then it completes (no failure of physics.md §10) and rho, p and u
+    # stay positive over every step of the run (the minima are taken after each step), with no NaN,
+    assert row["status"] == "completed" and row["t_reached"] == row["t_end"]
+    assert row["min_rho"] > 0 and row["min_p"] > 0 and row["min_u"] > 0 and row["nan_count"] == 0
+    # the pressure never undershoots the smallest exact pressure by more than 10 % (the exact minimum is the
+    # initial low state in sod, strong-shock and wc-blast, the near-vacuum centre in 123; measured at n = 100
+    # and 400: 5.6 % below in sod, 1-3 % in strong-shock and wc-blast, in a start-up dip of the low-pressure
+    # particles next to the jump at t ~ 3e-4 in sod and 9e-4 in strong-shock; far above it in 123),
+    p_exact_min = dict(sod=0.1, strong_shock=0.01, wc_blast=0.01).get(problem.replace("-", "_"), 0.00189)
+    assert row["min_p"] > 0.9 * p_exact_min
+    # and total energy holds to the integrator's error (walls at rest do no work; measured <= 2e-5; bound 1e-3)
+    assert row["energy_drift"] < 1e-3
+
+
+def acoustic_star_pressure_across(cfg, st, x0):
+    """Spec §4 p* for every pair (i left of x0, j right of x0) inside the support 3 hbar, with e from i to j
+    (+x), so u_L = v_i, u_R = v_j; h = eta_h m/rho as the scene's initial h."""
+    x, v = st.x[:, 0], st.v[:, 0]
+    p, rho = st.p, st.rho
+    h = cfg.eta_h * st.m / rho
+    z = rho * np.sqrt(cfg.gamma * p / rho)
+    i, j = np.nonzero((x[:, None] < x0) & (x[None, :] > x0)
+                      & (np.abs(x[:, None] - x[None, :]) < 3.0 * 0.5 * (h[:, None] + h[None, :])))
+    return (z[j] * p[i] + z[i] * p[j] + z[i] * z[j] * (v[i] - v[j])) / (z[i] + z[j])
+
+
+def test_acoustic_star_pressure_is_negative_on_123_and_heats_the_jump(riemann_runs):
+    # Given the 123 initial state (1, -2, 0.4) | (1, 2, 0.4), the unsplit acoustic p* of physics.md §7 for
+    # every pair across x0 = 0.5 is p - 2 Z with Z = sqrt(gamma p rho) = 0.748: -1.097 < 0 (spec §7)
+    cfg = SCENE.resolve([("problem", "123"), ("n", N)])
+    p_star = acoustic_star_pressure_across(cfg, SCENE.initial_state(cfg), 0.5)
+    assert p_star.size >= 9  # each side has the 4-5 neighbours of a 3h support (h = 1.5 dx)
+    assert np.allclose(p_star, 0.4 - 2.0 * np.sqrt(1.4 * 0.4), rtol=1e-12)
+    # When riemann-acoustic runs the 123 problem to t = 0.15,
+    row, extra = run_one("123", "riemann-acoustic", n=N, keep=(T_JUMP,))
+    print(f"riemann-acoustic on 123: {row['status']}, min p {row['min_p']:.3g}, min u {row['min_u']:.3g}, "
+          f"L1 rho {row['L1_rho']:.4f}")
+    # Then it does not fail: p* is a pair quantity, and the particle pressures (gamma - 1) rho u that the
+    # failure check reads stay positive (measured min p 0.055 at n = 100, 0.029 at n = 200; also at n = 400),
+    assert row["status"] == "completed" and row["min_p"] > 0 and row["min_u"] > 0
+    # but the negative p* is a tension between separating particles: its work -p* dV heats the particles at
+    # the jump, whose u rises above the initial 1.0 (measured 1.48 at n = 100 and 1.49 at n = 200 by
+    # t = 0.01) where the exact expansion cools (u = 0.217 at the centre) and `riemann` (p* = p*_a > 0 for
+    # separating pairs) cools them (measured 0.84); bounds 1.3 and 1.0
+    start = SCENE.initial_state(cfg).x[:, 0]
+    at_jump = np.argsort(np.abs(start - 0.5))[:2]  # the two particles that start next to x0 (states by index)
+
+    def u_at_jump(extra):
+        return extra["states"][T_JUMP]["u"][at_jump].min()
+    assert u_at_jump(extra) > 1.3
+    assert u_at_jump(riemann_runs["123"][1]) < 1.0
+    # and the too-hot centre costs accuracy: L1(rho) is larger than riemann's (measured 0.054 vs 0.022)
+    assert row["L1_rho"] > riemann_runs["123"][0]["L1_rho"]
+
+
+def test_stability_command_end_to_end(tmp_path):
+    # Given the stability command on tiny resolutions: strong-shock (classic fails at step 1 there: its
+    # symmetric energy equation cools the cold particle next to the 1e5 pressure jump below u = 0) and 123
+    # with constant and adaptive h,
+    res = subprocess.run([sys.executable, "-m", "tisph.stability", "--problems", "strong-shock", "123",
+                          "--methods", "classic", "riemann", "--n", "60", "--out", str(tmp_path), "--quiet"],
+                         capture_output=True, text=True, timeout=600)
+    # Then it exits 0 although one run failed, and writes the table (Markdown, CSV, JSON) and the charts,
+    assert res.returncode == 0, res.stderr
+    for name in ("stability.md", "stability.csv", "stability.json", "stability.png", "h_mode_123.png"):
+        assert (tmp_path / name).stat().st_size > 0, name
+    rows = {(r["problem"], r["h_mode"], r["method"]): r for r in json.loads((tmp_path / "stability.json")
+                                                                           .read_text())["rows"]}
+    assert len(rows) == 6 and "| strong-shock | adaptive | classic | failed t =" in \
+        (tmp_path / "stability.md").read_text()
+    # the failed run names step, time, particle and field (u < 0 at step 1, as measured), the others complete,
+    fail = rows[("strong-shock", "adaptive", "classic")]["failure"]
+    assert fail["step"] == 1 and fail["field"] == "u" and fail["value"] < 0 and fail["particle"] >= 0
+    assert all(r["status"] == "completed" for k, r in rows.items() if k != ("strong-shock", "adaptive", "classic"))
+    # and with constant h the 123 density cannot fall below a particle's own kernel contribution
+    # m W(0, h) = rho0 / (eta_h sqrt(pi)) = 0.376 (Gaussian, h = 1.5 dx): the gas stops expanding there and
+    # a void opens (measured min rho = 0.376 at n = 60, 100, 400), while adaptive h follows the expansion
+    # well below that floor (measured 0.53 of it at n = 60, 0.31 at n = 100; bound 0.75)
+    floor = 1.0 / (1.5 * np.sqrt(np.pi))
+    for m in ("classic", "riemann"):
+        assert abs(rows[("123", "constant", m)]["min_rho"] - floor) < 0.01 * floor
+        assert rows[("123", "adaptive", m)]["min_rho"] < 0.75 * floor
