@@ -1,0 +1,141 @@
+"""tisph.bench (issue 5): the Pareto front, the errors it reports for known synthetic profiles, the plans, and
+the machinery end to end on tiny sizes (every chart and file written; an absent backend reported as skipped)."""
+import json
+import math
+
+import numpy as np
+import pytest
+
+from tisph import bench
+from tisph.bench_charts import pareto_front, time_at_error, write_all
+
+FILES = ("results.json", "points.csv", "scaling.csv", "summary.md", "accuracy_vs_time.png", "convergence.png",
+         "step_scaling.png", "pass_throughput.png")
+
+
+def test_pareto_front_of_hand_made_points():
+    # Given (time, error) points where some are beaten on both counts, tied, duplicated or not finite,
+    pts = [(2, 4), (1, 5), (2, 3), (3, 3), (4, 1), (5, 2), (0.5, 10), (float("nan"), 0.1), (6, 1), (4, 1),
+           (7, float("inf"))]
+    # Then the front keeps exactly the non-dominated ones, sorted by time with falling error:
+    # (2, 4) loses to (2, 3); (3, 3) to (2, 3); (5, 2) and (6, 1) to (4, 1); one (4, 1) of the duplicates stays
+    assert pareto_front(pts) == [(0.5, 10), (1, 5), (2, 3), (4, 1)]
+    assert pareto_front([]) == []
+    assert pareto_front([(3, 2)]) == [(3, 2)]
+    # and the time to reach an error is read off the front by log-log interpolation (None outside its range)
+    assert time_at_error(pts, 3) == pytest.approx(2.0)
+    assert time_at_error(pts, math.sqrt(3 * 1)) == pytest.approx(math.sqrt(2 * 4))
+    assert time_at_error(pts, 0.5) is None
+
+
+def test_tube_errors_of_a_synthetic_profile():
+    # Given the exact MG83 solution at t = 0.2 on 1200 points, with rho off by +0.01 and v by -0.02 everywhere
+    # and p exact except +5 % within 2 h of the contact (the blip window is 4 h),
+    cfg, _, errors, _ = bench.build_mg83(64)
+    from tisph.analysis.exact_riemann import ExactRiemann
+    ex = ExactRiemann((1.0, 0.0, 1.0), (0.25, 0.0, 0.1795), 1.4)
+    x = np.linspace(-0.6, 0.6, 1200)
+    rho, v, p = ex.sample(x, 0.2)
+    h = np.full_like(x, 0.005)
+    near = np.abs(x - ex.wave_positions(0.2)["contact"]) < 2 * 0.005
+    st = dict(x=x[:, None], rho=rho + 0.01, p=np.where(near, 1.05 * p, p), v=(v - 0.02)[:, None], h=h, t=0.2)
+    # Then the bench reports exactly those errors over the window (-0.4, 0.4), and the blip of +5 %
+    e = errors(st)
+    inside = (x > -0.4) & (x < 0.4)
+    assert e["L1_rho"] == pytest.approx(0.01, rel=1e-9)
+    assert e["L1_v"] == pytest.approx(0.02, rel=1e-9)
+    assert e["L1_p"] == pytest.approx(np.mean(np.where(near, 0.05 * p, 0.0)[inside]), rel=1e-9)
+    assert e["blip_over"] == pytest.approx(0.05, rel=1e-6) and e["blip_under"] == pytest.approx(0.0, abs=1e-12)
+
+
+def test_implosion_diagonal_errors_of_a_synthetic_profile():
+    # Given particles on the diagonal of the quarter box carrying exact_diagonal at t = 0.05 (+0.02 in rho, the
+    # velocity split equally on x and y), and off-diagonal particles with nonsense that must be ignored,
+    cfg, _, errors, _ = bench.build_implosion(25)
+    from tisph.scene import load_scene
+    mod = load_scene(bench.SCENES / "implosion.py").module
+    s = np.linspace(0.001, 0.42, 300)
+    rho, v, p = mod.exact_diagonal(cfg, s, 0.05)
+    on = np.stack([s, s], axis=1) / np.sqrt(2.0)
+    off = on + [0.3 / 25, 0.0]
+    st = dict(x=np.concatenate([on, off]), rho=np.concatenate([rho + 0.02, 0 * rho + 9.0]),
+              p=np.concatenate([p, 0 * p + 9.0]), v=np.concatenate([np.stack([v, v], 1) / np.sqrt(2.0), 0 * on + 9]),
+              h=np.full(600, 0.004), t=0.05)
+    # Then L1(rho) = 0.02 and L1(p) = L1(v) = 0 over the window s in (0.05, 0.25)
+    e = errors(st)
+    assert e["L1_rho"] == pytest.approx(0.02, rel=1e-9)
+    assert e["L1_p"] == pytest.approx(0.0, abs=1e-12) and e["L1_v"] == pytest.approx(0.0, abs=1e-12)
+
+
+def test_plans_span_the_resolutions_and_keep_backends_apart():
+    # Every problem has >= 5 sizes in the default plan, spanning >= 1.5 decades in particle number
+    for name, (build, _, sizes) in bench.PROBLEMS.items():
+        counts = [len(build(n)[1].m) for n in sizes["default"]]
+        assert len(counts) >= 5 and counts == sorted(counts), name
+        assert math.log10(counts[-1] / counts[0]) >= 1.5, (name, counts)
+    plan = bench.PLANS["default"]
+    cpu, gpu = (bench.tasks_for(plan, b, "f64", list(bench.PROBLEMS)) for b in ("cpu", "vulkan"))
+    # the scaling runs only on the CPU; the 2D problems run every method of the plan
+    assert any(t["kind"] == "scaling" for t in cpu) and not any(t["kind"] == "scaling" for t in gpu)
+    assert {t["method"] for t in cpu if t.get("problem") == "implosion"} == {"classic", "riemann", "riemann-paper"}
+
+
+def test_sweep_end_to_end_on_tiny_sizes(tmp_path):
+    # Given the quick plan restricted to one problem and method, cpu plus cuda (absent on CI machines),
+    out = tmp_path / "bench"
+    bench.main(["--quick", "--problems", "mg83", "--methods", "riemann", "--backends", "cpu", "cuda", "--no-peer",
+                "--no-scaling", "--out", str(out)])
+    # Then every chart and file is written, the charts small enough to embed in a README,
+    for name in FILES:
+        assert (out / name).is_file() and (out / name).stat().st_size > 0, name
+        if name.endswith(".png"):
+            assert (out / name).stat().st_size < 200_000
+    rows = json.loads((out / "results.json").read_text())
+    pts = [r for r in rows if r["kind"] == "point"]
+    # one record per size, with finite errors, a median of repeated runs that repeat the first exactly, and
+    # the machine load taken before each run
+    assert [r["n_param"] for r in pts] == list(bench.PROBLEMS["mg83"][2]["quick"])
+    for r in pts:
+        assert r["failure"] == "" and r["backend"] == "cpu" and r["fp"] == "f64"
+        assert 0 < r["L1_rho"] < 0.05 and np.isfinite([r["L1_p"], r["L1_v"], r["blip_over"]]).all()
+        assert r["solve_s"] > 0 and r["setup_s"] > 0 and r["particle_steps_per_s"] > 0 and r["pairs_per_s"] > 0
+        assert len(r["runs"]) == r["repeats"] >= 1 and all("loadavg" in x and "pre_busy" in x for x in r["runs"])
+        assert r.get("repeat_identical", True)
+    # and a backend that does not start is reported as skipped (never run on another arch), PySPH left out
+    cuda = [r for r in rows if r.get("backend") == "cuda"]
+    assert cuda and (all(r["kind"] == "skipped" and r["reason"] for r in cuda) or
+                     all(r["kind"] == "point" for r in cuda))
+    text = (out / "summary.md").read_text()
+    assert "PySPH column left out: --no-peer" in text and "## Measured points" in text
+
+
+def test_scaling_records_and_charts(cpu64, tmp_path):
+    # Given one tiny scaling run and one sweep point in this process, plus a made-up PySPH point,
+    rows = [dict(bench.run_scaling(n, "riemann"), backend="cpu", fp="f64") for n in (300, 700)]
+    pt = dict(bench.run_point("implosion", "classic", 11, repeats=2, cap_s=5.0), backend="cpu", fp="f64")
+    peer = dict(pt, kind="peer", method="pysph-mpm", problem="implosion", solve_s=2 * pt["solve_s"])
+    # Then the step and pass timings are positive and consistent, and every chart is drawn from them
+    for r in rows:
+        assert r["step_s"] > 0 and r["force_pairs_per_s"] > 0 and r["density_pairs_per_s"] > 0
+        assert r["particle_steps_per_s"] == pytest.approx(r["n"] / r["step_s"])
+    assert pt["repeats"] == 2 and pt["repeat_identical"]
+    text = write_all(tmp_path, rows + [pt, peer])
+    for name in FILES:
+        assert (tmp_path / name).is_file(), name
+    assert "riemann f64" in text and "Time per step against N" in text
+
+
+def test_inline_sod_matches_the_scene(monkeypatch, tmp_path):
+    # Given the Sod set-up from scenes/riemann_1d.py and the inline copy the bench uses where that scene is absent,
+    cfg_a, a, err_a, src_a = bench.build_sod(153)
+    monkeypatch.setattr(bench, "SCENES", tmp_path)  # no scene files here
+    cfg_b, b, err_b, src_b = bench.build_sod(153)
+    assert (src_a, src_b) == ("riemann_1d", "inline")
+    # Then both give the same particles, end time and box, and score a profile alike
+    for key in ("x", "m", "rho", "p"):
+        assert np.allclose(np.asarray(getattr(a, key), float).ravel(), np.asarray(getattr(b, key), float).ravel())
+    assert (cfg_a.t_end, cfg_a.box_lo, cfg_a.box_hi) == (cfg_b.t_end, cfg_b.box_lo, cfg_b.box_hi)
+    x = np.asarray(a.x, float)
+    st = dict(x=x, rho=np.full(len(x), 0.5), p=np.full(len(x), 0.3), v=np.zeros_like(x), h=np.full(len(x), 0.01),
+              t=0.2)
+    assert err_a(st) == pytest.approx(err_b(st), rel=1e-12)

@@ -1,0 +1,399 @@
+"""Accuracy against speed (issue 5): a sweep of methods, resolutions, precisions and backends, and the peer.
+Problems with exact answers and PySPH's Sod; results, charts and tables under renders/bench/ (bench_charts).
+
+Problems (PROBLEMS): mg83 (scenes/shock_tube.py), sod (scenes/riemann_1d.py problem=sod, else an inline copy),
+tube2d (MG83 as a planar problem in a walled 2D box, built here), implosion (scenes/implosion.py: its diagonal
+at t = 0.05 against exact_diagonal). Metrics: tisph.analysis.metrics (problems.md §4). Per point: `setup_s` =
+Simulation() + first step (the compiles); `solve_s` = median over runs of steps 2..end (a repeat restores the
+t = 0 snapshot: no compiling); particle-steps/s = N (steps - 1)/solve_s; pairs/s = 2 passes x mean(pairs at
+t = 0 and at the end) x (steps - 1)/solve_s; loadavg and others' share of the cores (0.25 s) before each run.
+Each (backend, precision) runs in its own subprocess; a backend that does not start is skipped, never replaced.
+
+    python -m tisph.bench     # default sweep (15-20 min on 2 shared cores); --quick 1-2 min; --full ~1 h
+"""
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENES = ROOT / "scenes"
+OUT = ROOT / "renders" / "bench"
+
+
+# ---------------------------------------------------------------------------------------------- machine load
+def _jiffies():
+    """Jiffies: all CPUs busy (steal included) and total (/proc/stat); this process's own (threads, reaped children)."""
+    with open("/proc/stat") as f:
+        user, nice, system, idle, iowait, irq, softirq, steal = map(int, f.readline().split()[1:9])
+    t, busy, tick = os.times(), user + nice + system + irq + softirq + steal, os.sysconf("SC_CLK_TCK")
+    return busy, busy + idle + iowait, (t.user + t.system + t.children_user + t.children_system) * tick
+
+
+def load_probe():
+    """A callable that returns the fraction of all cores other processes used since load_probe() was called."""
+    j0 = _jiffies()
+
+    def others():
+        busy, total, own = (j1 - j for j1, j in zip(_jiffies(), j0))
+        return float(np.clip((busy - own) / max(total, 1), 0.0, 1.0))
+    return others
+
+
+def machine_load(window=0.25, quiet_wait=0.0):
+    """(1-min loadavg, others' fraction of the cores over `window` s) just before a run; with quiet_wait > 0,
+    first waits up to that many seconds for a window in which others use less than 15 % of the cores."""
+    t0 = time.perf_counter()
+    while True:
+        probe = load_probe()
+        time.sleep(window)
+        others = probe()
+        if others < 0.15 or time.perf_counter() - t0 >= quiet_wait:
+            with open("/proc/loadavg") as f:
+                return float(f.read().split()[0]), others
+
+
+# ---------------------------------------------------------------------------------------------- problems
+def profile_errors(x, rho, p, v, h, t, exact, window, contact):
+    """problems.md §4 on a 1D profile: L1 of rho, p, v against exact(x, t) -> (rho, v, p) inside `window`
+    (metrics.l1_error), and the contact blip (metrics.contact_blip) at contact = (x_contact, p_star)."""
+    from .analysis.metrics import contact_blip, l1_error
+    rho_e, v_e, p_e = exact(x, t)
+    over, under = contact_blip(x, p, h, *contact)
+    return dict(L1_rho=l1_error(x, rho, rho_e, window), L1_p=l1_error(x, p, p_e, window),
+                L1_v=l1_error(x, v, v_e, window), blip_over=over, blip_under=under)
+
+
+def _scene(name):
+    from .scene import load_scene
+    return load_scene(SCENES / name)
+
+
+def _tube_errors(ex, window, exact=None):
+    """Evaluator of a tube state (1D, or planar 2D: the profile along x) against the ExactRiemann `ex`."""
+    return lambda st: profile_errors(st["x"][:, 0], st["rho"], st["p"], st["v"][:, 0], st["h"], st["t"],
+                                     exact or ex.sample, window, (ex.wave_positions(st["t"])["contact"], ex.p_star))
+
+
+def build_mg83(n):
+    sc = _scene("shock_tube.py")
+    cfg = sc.resolve([("n", n)])
+    return cfg, sc.initial_state(cfg), _tube_errors(sc.module.exact_solver(cfg), sc.module.L1_WINDOW), "scene"
+
+
+def build_sod(n):
+    """scenes/riemann_1d.py with problem=sod where it exists; otherwise the same set-up inline: [0, 1], walls,
+    (1, 0, 1) | (0.125, 0, 0.1) at x0 = 0.5, equal-mass lattice, adaptive h (eta_h 1.5), Gaussian, t = 0.2."""
+    from .errors import ConfigError
+    try:
+        sc = _scene("riemann_1d.py")
+        cfg = sc.resolve([("problem", "sod"), ("n", n)])
+        return (cfg, sc.initial_state(cfg), _tube_errors(sc.module.exact_solver(cfg), sc.module.L1_WINDOW,
+                                                         lambda x, t: sc.module.exact(cfg, x, t)), "riemann_1d")
+    except (ConfigError, AttributeError):
+        from .analysis.exact_riemann import ExactRiemann
+        from .config import SimConfig
+        from .scene import InitialState
+    cfg = SimConfig(dim=1, box_lo=(0.0,), box_hi=(1.0,), walls=(True,), kernel="gaussian", h_mode="adaptive",
+                    eta_h=1.5, n=n, t_end=0.2, cfl=0.3)
+    nl = int(round(n * 8 / 9))  # equal mass: particle numbers in proportion to rho L (1 : 0.125)
+    x = np.concatenate([(np.arange(nl) + 0.5) * 0.5 / nl, 0.5 + (np.arange(n - nl) + 0.5) * 0.5 / (n - nl)])
+    init = InitialState(x=x[:, None], v=np.zeros((n, 1)), m=np.full(n, 0.5 / nl), rho=np.where(x < 0.5, 1.0, 0.125),
+                        p=np.where(x < 0.5, 1.0, 0.1))
+    return cfg, init, _tube_errors(ExactRiemann((1.0, 0.0, 1.0), (0.125, 0.0, 0.1), 1.4, x0=0.5), (0.1, 0.9)), "inline"
+
+
+def build_tube2d(n):
+    """MG83 as a planar problem: box (-0.6, 0.6) x (0, W), walls on all sides, cell-centred lattices of equal
+    mass (spacing d = 0.6/n left, 2d right: density 1 : 0.25), W = 2kd, k = max(4, round(n/30)): the mirror
+    walls make the width irrelevant to the flow, but they reflect once, so W must exceed the support (3 h = 7.8 d
+    on the right). Adaptive h (eta_h 1.3). The profile along x is compared with the exact 1D solution."""
+    from .config import SimConfig
+    from .scene import InitialState
+    mod = _scene("shock_tube.py").module
+    n = 2 * (n // 2)
+    d, k = 0.6 / n, max(4, int(round(n / 30)))
+
+    def lattice(x0, nx, ny, s):
+        gx, gy = np.meshgrid(x0 + (np.arange(nx) + 0.5) * s, (np.arange(ny) + 0.5) * s, indexing="ij")
+        return np.stack([gx.ravel(), gy.ravel()], axis=1)
+    x = np.concatenate([lattice(-0.6, n, 2 * k, d), lattice(0.0, n // 2, k, 2 * d)])
+    left = x[:, 0] < 0.0
+    cfg = SimConfig(dim=2, box_lo=(-0.6, 0.0), box_hi=(0.6, 2 * k * d), walls=(True, True), kernel="gaussian",
+                    h_mode="adaptive", eta_h=1.3, n=n, t_end=0.2, cfl=0.3)
+    init = InitialState(x=x, v=np.zeros_like(x), m=np.full(len(x), d * d),
+                        rho=np.where(left, mod.LEFT[0], mod.RIGHT[0]), p=np.where(left, mod.LEFT[2], mod.RIGHT[2]))
+    return cfg, init, _tube_errors(mod.exact_solver(cfg), mod.L1_WINDOW), "inline"
+
+
+def build_implosion(n):
+    """The quarter box at t = 0.05: particles on the diagonal (|x - y| < dx/2: exactly the lattice diagonal,
+    which stays on it by symmetry), s = (x + y)/sqrt 2, against exact_diagonal over the window of
+    tests/test_implosion.py, s in (0.05, 0.25)."""
+    from .analysis.exact_riemann import ExactRiemann
+    sc = _scene("implosion.py")
+    cfg = sc.resolve([("n", n), ("t_end", 0.05)])
+    mod, dx = sc.module, 0.3 / (n + (n + 1) % 2)
+    # exact_diagonal's planar problem: high state at s > s0 = 0.15/sqrt 2, solved in the mirrored coordinate -s
+    ex = ExactRiemann(mod.HIGH, mod.LOW, cfg.gamma, x0=-0.15 / np.sqrt(2.0))
+
+    def errors(st):
+        on = np.abs(st["x"][:, 0] - st["x"][:, 1]) < 0.5 * dx
+        return profile_errors(st["x"][on].sum(axis=1) / np.sqrt(2.0), st["rho"][on], st["p"][on],
+                              st["v"][on].sum(axis=1) / np.sqrt(2.0), st["h"][on], st["t"],
+                              lambda q, t: mod.exact_diagonal(cfg, q, t), (0.05, 0.25),
+                              (-ex.wave_positions(st["t"])["contact"], ex.p_star))
+    return cfg, sc.initial_state(cfg), errors, "scene"
+
+
+# name -> (builder, dim, the scene's n per plan); N spans >= 1.5 decades in the default and full plans
+PROBLEMS = {
+    "mg83": (build_mg83, 1, dict(quick=(64, 152, 362), default=(64, 152, 362, 861, 2048),
+                                 full=(64, 152, 362, 861, 2048, 4864))),
+    "sod": (build_sod, 1, dict(quick=(63, 153, 360), default=(63, 153, 360, 864, 2052),
+                               full=(63, 153, 360, 864, 2052, 4869))),
+    "tube2d": (build_tube2d, 2, dict(quick=(24, 48), default=(24, 48, 96, 180, 310),
+                                     full=(24, 48, 96, 180, 310, 480))),
+    "implosion": (build_implosion, 2, dict(quick=(15, 25), default=(25, 41, 61, 91, 141),
+                                           full=(25, 41, 61, 91, 141, 201))),
+}
+
+
+# ---------------------------------------------------------------------------------------------- worker
+def run_point(problem, method, n, *, repeats=3, cap_s=8.0, quiet_wait=0.0):
+    """One sweep point in the running Taichi runtime: errors (problems.md §4), timings and loads. Stops after
+    `repeats` runs, or once the runs so far solved for more than `cap_s` seconds (noted in the record)."""
+    import taichi as ti
+    from .errors import TisphError
+    from .simulation import Simulation
+    build, dim, _ = PROBLEMS[problem]
+    cfg, init, errors, source = build(n)
+    rec = dict(kind="point", problem=problem, method=method, n_param=n, dim=dim, source=source, t_end=cfg.t_end)
+    t0 = time.perf_counter()
+    sim = Simulation(cfg, init, method=method)
+    ti.sync()
+    construct, snap, pairs0, runs, state = time.perf_counter() - t0, sim.snapshot(), sim.count_pairs(), [], None
+    try:
+        while len(runs) < repeats and sum(x["solve_s"] for x in runs) <= cap_s:
+            if runs:
+                sim.restore(snap)
+            la, pre = machine_load(quiet_wait=quiet_wait)
+            probe, ta = load_probe(), time.perf_counter()
+            sim.step(min(sim.dt, cfg.t_end))
+            ti.sync()
+            tb = time.perf_counter()
+            sim.run(cfg.t_end)
+            ti.sync()
+            runs.append(dict(step1_s=tb - ta, solve_s=time.perf_counter() - tb, loadavg=la, pre_busy=pre,
+                             during_busy=probe()))
+            if state is None:
+                state, steps, pairs1 = sim.state(), sim.steps, sim.count_pairs()
+            else:  # a restored run must repeat the first exactly (the step is deterministic)
+                rec["repeat_identical"] = rec.get("repeat_identical", True) and sim.steps == steps and bool(
+                    np.array_equal(sim.state()["rho"], state["rho"]))
+    except TisphError as exc:  # SimulationFailure (spec §10) or a step limit: recorded, no accuracy figure
+        return dict(rec, n=sim.n, failure=str(exc), setup_s=construct, runs=runs)
+    solve, pairs = float(np.median([x["solve_s"] for x in runs])), 0.5 * (pairs0 + pairs1)
+    return dict(rec, n=sim.n, steps=steps, setup_s=construct + runs[0]["step1_s"], construct_s=construct,
+                solve_s=solve, solve_all_s=[x["solve_s"] for x in runs], repeats=len(runs),
+                note="" if len(runs) >= repeats else f"{len(runs)} run(s): solve > {cap_s:g} s",
+                particle_steps_per_s=sim.n * (steps - 1) / solve, pairs_mean=pairs,
+                pairs_per_s=2.0 * pairs * (steps - 1) / solve, failure="",
+                loadavg=float(np.median([x["loadavg"] for x in runs])), pre_busy=max(x["pre_busy"] for x in runs),
+                during_busy=float(np.median([x["during_busy"] for x in runs])), runs=runs, **errors(state))
+
+
+def run_scaling(n_target, method, *, quiet_wait=0.0):
+    """The whole 2D implosion step (quarter box, n_side^2 ~ n_target) just after t = 0 (two warm-up steps), and
+    the density and force passes alone; ti.sync() after each; `reps` of each, median and best."""
+    import taichi as ti
+    from .simulation import Simulation
+    sc = _scene("implosion.py")
+    cfg = sc.resolve([("n", int(round(np.sqrt(n_target))))])
+    t0 = time.perf_counter()
+    sim = Simulation(cfg, sc.initial_state(cfg), method=method)
+    sim.step(sim.dt)
+    sim.step(sim.dt)  # the second warm-up step: every kernel of a step compiled
+    ti.sync()
+    setup, reps = time.perf_counter() - t0, int(np.clip(1e6 / sim.n, 3, 10))
+    (la, pre), probe = machine_load(quiet_wait=quiet_wait), load_probe()
+
+    def timed(fn):
+        out = []
+        for _ in range(reps):
+            ta = time.perf_counter()
+            fn()
+            ti.sync()
+            out.append(time.perf_counter() - ta)
+        return out
+    t_step, pairs = timed(lambda: sim.step(sim.dt)), sim.count_pairs()
+    t_den, t_for = timed(lambda: sim.passes.density(sim.reals, sim.ghosts)), \
+        timed(lambda: sim.passes.force(sim.reals, sim.ghosts))
+    med = lambda ts: float(np.median(ts))  # noqa: E731
+    return dict(kind="scaling", method=method, n=sim.n, reps=reps, setup_s=setup, pairs=pairs, step_s=med(t_step),
+                step_best_s=min(t_step), particle_steps_per_s=sim.n / med(t_step), density_s=min(t_den),
+                force_s=min(t_for), density_pairs_per_s=pairs / min(t_den), force_pairs_per_s=pairs / min(t_for),
+                density_pairs_per_s_med=pairs / med(t_den), force_pairs_per_s_med=pairs / med(t_for), loadavg=la,
+                pre_busy=pre, during_busy=probe(), step_all_s=t_step)
+
+
+def worker(plan_path):
+    """Child process: one (backend, precision); prints one JSON line per task as it finishes."""
+    from . import backend
+    plan = json.loads(Path(plan_path).read_text())
+    info = backend.init(plan["backend"], plan["fp"])
+    import taichi as ti
+    tag = dict(backend=info["arch"], fp=info["fp"], fast_math=info["fast_math"],
+               threads=ti.lang.impl.current_cfg().cpu_max_num_threads if info["arch"] == "cpu" else None)
+    for task in plan["tasks"]:
+        try:
+            if task["kind"] == "point":
+                rec = run_point(task["problem"], task["method"], task["n"], repeats=plan["repeats"],
+                                cap_s=plan["cap_s"], quiet_wait=plan["quiet_wait"])
+            else:
+                rec = run_scaling(task["n"], task["method"], quiet_wait=plan["quiet_wait"])
+        except Exception as exc:  # one broken task must not lose the others: recorded with its message
+            rec = dict(task, failure=f"{type(exc).__name__}: {exc}")
+        print(json.dumps(dict(rec, **tag), default=float), flush=True)
+
+
+# ---------------------------------------------------------------------------------------------- plans
+# riemann-paper equals riemann in 1D (methods/riemann.py): outside --full, 1D runs it at the smallest size only, to
+# check that. Vulkan (lavapipe) is 3-5x slower than ti.cpu, collapsing at N = 1e6 (shared/perf/cpu_limits.md §5):
+# outside --full a subset ("gpu") and no scaling. The default runs f32 on 2 methods.
+_ALL, _SCALING = ("classic", "riemann", "riemann-paper"), (1e4, 3e4, 1e5, 3e5, 1e6)
+PLANS = {
+    "quick": dict(sizes="quick", fps=("f64",), m1d=_ALL[:2], m2d=_ALL[:2], paper_1d=0, repeats=3, cap_s=1.0,
+                  gpu=dict(problems=(), methods=(), n_sizes=0, cap_s=0.0), scaling={"f64": ((3e3, 1e4), _ALL[1:2])},
+                  peer=dict(schemes=("mpm",), sizes=(63,), repeats=1)),
+    "default": dict(sizes="default", fps=("f64", "f32"), m1d=_ALL[:2], m2d=_ALL, paper_1d=1, repeats=3, cap_s=6.0,
+                    f32_methods=_ALL[:2],
+                    gpu=dict(problems=("mg83", "implosion"), methods=("riemann",), n_sizes=3, cap_s=3.0),
+                    scaling={"f64": (_SCALING, _ALL[:2]), "f32": (_SCALING, _ALL[1:2])},
+                    peer=dict(schemes=("adke", "mpm", "gsph"), sizes=(63, 153, 360, 864), repeats=1)),
+    "full": dict(sizes="full", fps=("f64", "f32"), m1d=_ALL, m2d=_ALL, paper_1d=0, repeats=3, cap_s=30.0,
+                 gpu=dict(problems=("mg83", "sod", "tube2d", "implosion"), methods=_ALL, n_sizes=99, cap_s=20.0),
+                 scaling={fp: (_SCALING, _ALL) for fp in ("f64", "f32")},
+                 peer=dict(schemes=("adke", "mpm", "gsph"), sizes=(63, 153, 360, 864, 2052), repeats=3)),
+}
+
+
+def tasks_for(plan, backend, fp, problems, methods=None):
+    """The task list of one (backend, precision) subprocess."""
+    gpu, tasks = backend != "cpu", []
+    for name in problems:
+        _, dim, sizes = PROBLEMS[name]
+        if gpu and name not in plan["gpu"]["problems"]:
+            continue
+        ms = tuple(methods or (plan["gpu"]["methods"] if gpu else plan["m1d"] if dim == 1 else plan["m2d"]))
+        for k, n in enumerate(sizes[plan["sizes"]][:plan["gpu"]["n_sizes"] if gpu else None]):
+            extra = ("riemann-paper",) if dim == 1 and k < plan["paper_1d"] and "riemann-paper" not in ms else ()
+            tasks += [dict(kind="point", problem=name, method=m, n=n) for m in (ms if gpu else ms + extra)
+                      if gpu or fp != "f32" or m in plan.get("f32_methods", ms)]
+    ns, ms = plan["scaling"].get(fp, ((), ())) if backend == "cpu" else ((), ())
+    return tasks + [dict(kind="scaling", n=int(n), method=m) for n in ns for m in ms]
+
+
+# ---------------------------------------------------------------------------------------------- orchestration
+def detect_backends(names):
+    """arch -> 'ok' or the reason it did not start (backend.init in a subprocess: never a silent fallback)."""
+    out = {}
+    for arch in names:
+        r = subprocess.run([sys.executable, "-c", f"from tisph import backend; backend.init({arch!r}, 'f32')"],
+                           capture_output=True, text=True)
+        out[arch] = "ok" if r.returncode == 0 else (r.stderr.strip().splitlines() or ["failed"])[-1][-200:]
+    return out
+
+
+def _progress(r, backend, fp, t0):
+    res = (r["failure"][:100] if r.get("failure") else f"step N={r['n']}: {r['step_s'] * 1e3:.3g} ms"
+           if r["kind"] != "point" else f"{r['problem']} N={r['n']}: L1(rho) {r['L1_rho']:.4g}, solve "
+           f"{r['solve_s']:.3g} s x{r['repeats']}")
+    print(f"  [{time.perf_counter() - t0:5.0f} s] {backend} {fp} {r.get('method')} {res} (loadavg "
+          f"{r.get('loadavg', float('nan')):.1f}, others {r.get('pre_busy', float('nan')):.2f})", file=sys.stderr,
+          flush=True)
+
+
+def run_group(backend, fp, tasks, plan, timeout):
+    """One (backend, precision) in its own process; returns its records (a crash or a timeout is a record)."""
+    cap = plan["gpu"]["cap_s"] if backend != "cpu" else plan["cap_s"]
+    with tempfile.TemporaryDirectory(prefix="tisph_bench_") as tmp:
+        (Path(tmp) / "plan.json").write_text(json.dumps(dict(backend=backend, fp=fp, tasks=tasks, cap_s=cap,
+                                                              repeats=plan["repeats"], quiet_wait=plan["quiet_wait"])))
+        with open(Path(tmp) / "stderr.txt", "w") as err:  # a file, not a pipe: a chatty child never blocks
+            proc = subprocess.Popen([sys.executable, "-m", "tisph.bench", "--worker", str(Path(tmp) / "plan.json")],
+                                    stdout=subprocess.PIPE, stderr=err, text=True)
+            timer, rows, t0 = threading.Timer(timeout, proc.kill), [], time.perf_counter()
+            timer.start()
+            for line in proc.stdout:
+                if line.startswith("{"):
+                    rows.append(json.loads(line))
+                    _progress(rows[-1], backend, fp, t0)
+            timer.cancel()
+        if proc.wait() != 0 and len(rows) < len(tasks):
+            why = (f"timed out after {timeout:.0f} s" if time.perf_counter() - t0 >= timeout else
+                   ((Path(tmp) / "stderr.txt").read_text().strip().splitlines() or ["?"])[-1][-200:])
+            rows.append(dict(kind="skipped", backend=backend, fp=fp, reason=f"worker stopped after {len(rows)} of "
+                             f"{len(tasks)} tasks: {why}"))
+    return rows
+
+
+# ---------------------------------------------------------------------------------------------- command line
+def main(argv=None):
+    from . import backend, methods
+    ap = argparse.ArgumentParser(prog="python -m tisph.bench", description=__doc__.split("\n")[0])
+    g = ap.add_mutually_exclusive_group()
+    g.add_argument("--quick", action="store_true", help="1-2 min: cpu f64, 2-3 small sizes, classic + riemann")
+    g.add_argument("--full", action="store_true", help="every method, backend and size (about an hour)")
+    ap.add_argument("--problems", nargs="*", default=list(PROBLEMS), choices=list(PROBLEMS))
+    ap.add_argument("--methods", nargs="+", choices=list(methods.METHODS), help="override the plan's methods")
+    ap.add_argument("--backends", nargs="+", default=list(backend.ARCHS), choices=list(backend.ARCHS))
+    ap.add_argument("--fp", nargs="+", default=None, choices=["f64", "f32"], help="override the plan's precisions")
+    ap.add_argument("--no-peer", action="store_true", help="leave PySPH out even where it is installed")
+    ap.add_argument("--no-scaling", action="store_true", help="leave out the step-time / pass-throughput runs")
+    ap.add_argument("--timeout", type=float, default=3600.0, help="seconds per (backend, precision) process")
+    ap.add_argument("--quiet-wait", type=float, default=0.0, help="before each run, wait up to this many seconds "
+                    "for other processes to use < 15 %% of the cores (the load is recorded either way)")
+    ap.add_argument("--out", default=str(OUT))
+    ap.add_argument("--charts-only", action="store_true", help="redraw charts and tables from OUT/results.json")
+    ap.add_argument("--worker", help=argparse.SUPPRESS)
+    a = ap.parse_args(argv)
+    if a.worker:
+        return worker(a.worker)
+    from .bench_charts import peer_status, run_peer, write_all
+    if a.charts_only:
+        return write_all(a.out, json.loads((Path(a.out) / "results.json").read_text()))
+    name = "quick" if a.quick else "full" if a.full else "default"
+    plan = dict(PLANS[name], quiet_wait=a.quiet_wait, **({"scaling": {}} if a.no_scaling else {}))
+    t_start, started, status = time.perf_counter(), time.strftime("%Y-%m-%d %H:%M:%S"), detect_backends(a.backends)
+    print(f"tisph.bench, {name} plan: backends {status}; machine load {machine_load()}", file=sys.stderr, flush=True)
+    rows = []
+    for arch, fp in ((arch, fp) for arch in a.backends for fp in a.fp or plan["fps"]):
+        tasks = tasks_for(plan, arch, fp, a.problems, a.methods)
+        if status[arch] != "ok":
+            rows.append(dict(kind="skipped", backend=arch, fp=fp, reason=status[arch]))
+        elif tasks:
+            rows += run_group(arch, fp, tasks, plan, a.timeout)
+    ok, why = peer_status()
+    reason = "--no-peer" if a.no_peer else why if not ok else None if "sod" in a.problems else "no sod in --problems"
+    if reason:
+        print(f"PySPH column left out: {reason}", file=sys.stderr)
+        rows.append(dict(kind="skipped", backend="pysph", fp="f64", reason=f"PySPH column left out: {reason}"))
+    else:
+        rows += [dict(kind="info", what="pysph", version=why)] + run_peer(plan["peer"])
+    from .outputs import git_revision, package_versions
+    rows.append(dict(kind="info", what="run", plan=name, started=started, wall_s=time.perf_counter() - t_start,
+                     backends=status, versions=package_versions(), git=git_revision(), cpus=os.cpu_count(),
+                     command="python -m tisph.bench " + " ".join(sys.argv[1:] if argv is None else argv)))
+    return write_all(a.out, rows)
+
+
+if __name__ == "__main__":
+    main()
