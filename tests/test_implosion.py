@@ -126,7 +126,7 @@ def test_restart_is_bitwise(tmp_path):
     assert float(za["t"]) == float(zb["t"]) == 0.04
 
 
-@pytest.mark.parametrize("scene", ["scenes/implosion.py", "scenes/shock_tube.py"])
+@pytest.mark.parametrize("scene", ["scenes/implosion.py", "scenes/shock_tube.py", "scenes/riemann_1d.py"])
 @pytest.mark.parametrize("renderer", ["mpl", "none"])
 def test_every_scene_runs_two_steps(tmp_path, scene, renderer):
     # Given any scene at a tiny resolution, When it runs 2 steps through the CLI with a renderer,

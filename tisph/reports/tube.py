@@ -19,10 +19,13 @@ def metrics(scene, cfg, res):
                wall_s=res["wall_s"], pair_interactions_per_s=res["pairs_per_s"],
                particle_steps_per_s=res["particle_steps_per_s"], energy_drift=res["energy_drift"],
                failure=str(res["failure"]) if res["failure"] else "")
-    if t <= 0:
+    if t <= 0 or res["failure"] is not None:  # a failed run's state is not compared with the exact solution
         return row
     x = st["x"][:, 0]
-    rho_e, v_e, p_e = scene.module.exact(cfg, x, t)
+    sol = scene.module.exact(cfg, x, t)
+    if sol is None:  # a problem without a closed-form solution (e.g. wc-blast)
+        return row
+    rho_e, v_e, p_e = sol
     window = getattr(scene.module, "L1_WINDOW", None)
     row.update(L1_rho=l1_error(x, st["rho"], rho_e, window), L1_p=l1_error(x, st["p"], p_e, window),
                L1_v=l1_error(x, st["v"][:, 0], v_e, window))
@@ -41,10 +44,12 @@ def write_report(scene, cfg, results, out_dir, *, quiet=False):
     rows = [metrics(scene, cfg, r) for r in results]
     t = max(r["state"]["t"] for r in results)
     xe = np.linspace(cfg.box_lo[0], cfg.box_hi[0], 2000)
-    exact = dict(zip(("rho", "v", "p"), scene.module.exact(cfg, xe, t)))
+    sol = scene.module.exact(cfg, xe, t)
+    exact = dict(zip(("rho", "v", "p"), sol)) if sol is not None else None
     for number, (key, name, label) in enumerate(FIELDS, start=1):
         fig, ax = plt.subplots(figsize=(7, 4.5), dpi=120)
-        ax.plot(xe, exact[key], "k-", lw=1.2, label="exact")
+        if exact is not None:
+            ax.plot(xe, exact[key], "k-", lw=1.2, label="exact")
         for r, marker in zip(results, "os^dv<>"):
             st = r["state"]
             q = st[key][:, 0] if key == "v" else st[key]
