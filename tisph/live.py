@@ -32,7 +32,8 @@ _PROBE = """
 import os
 os.environ.setdefault("XDG_RUNTIME_DIR", "/tmp")
 import taichi as ti
-ti.init(arch=ti.cpu, log_level=ti.ERROR)
+from tisph import backend
+backend.init("cpu", "f32")
 w = ti.ui.Window("tisph probe", (32, 32), show_window=True, vsync=False)
 w.get_canvas().set_background_color((0.0, 0.0, 0.0))
 w.show()
