@@ -25,10 +25,15 @@ TI_OFFLINE_CACHE=0 in the environment (Taichi 1.7.4 reads every ti.init config k
 is not passed to ti.init; tisph.backend.init passes neither, so no second ti.init is needed), then grep the
 optimised IR of the density and force kernels for wide vector types and loop-vectoriser metadata.
 
+Machine load: before each timed block the child waits (up to --quiet-wait s) for a 1 s window in which other
+processes use < --quiet of the cores; a block during which they used more is repeated (up to --attempts) and
+the quietest block is reported. Others' load = /proc/stat busy jiffies minus this process's CPU time.
+
 Usage:
   python benchmarks/pair_throughput.py                                   # 1e4 1e5 1e6, f64 f32, both methods
   python benchmarks/pair_throughput.py --n 100000 --fp f64 --methods classic
   python benchmarks/pair_throughput.py --n 10000 100000 --walls both     # without and with walls
+  python benchmarks/pair_throughput.py --n 1000000 --fp f32 --methods riemann --merge  # re-run one row
   python benchmarks/pair_throughput.py --ir                              # vectorisation check only
 Results: a Markdown table on stdout, all rows as JSON in renders/bench/pair_throughput.json (or --out).
 """
@@ -346,7 +351,7 @@ def main(argv=None):
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--reps", type=int, default=0, help="timed repetitions (0: 5-20 by N)")
     p.add_argument("--fast-math", default="default", choices=["default", "on", "off"],
-                   help="backend.init fast_math (default: off for f64, on for f32, as tisph runs)")
+                   help="backend.init fast_math (default: tisph's own default, on for the CPU)")
     p.add_argument("--quiet-wait", type=float, default=30.0,
                    help="before each timed block wait up to this many seconds for others' load < --quiet")
     p.add_argument("--quiet", type=float, default=0.15, help="others' load (fraction of all cores) counted quiet")

@@ -43,8 +43,12 @@ class RealParticles:
         self.scratch = [_vec(dim) if isinstance(f, ti.MatrixField) else ti.field(ti.i32 if f is self.ident
                                                                                   else float)
                         for f in self.permuted]
+        # one array per field (SoA): a single dense node would interleave all fields into one ~250-byte record
+        # per particle, and the vectorised pair loop would then gather every neighbour load (measured 1.35-1.7x
+        # slower force pass, benchmarks/NOTES.md)
         fb = ti.FieldsBuilder()
-        fb.dense(ti.i, n).place(*self.permuted, self.rho, self.p, self.c, self.vsig, *self.scratch)
+        for f in (*self.permuted, self.rho, self.p, self.c, self.vsig, *self.scratch):
+            fb.dense(ti.i, n).place(f)
         self._tree = fb.finalize()
 
     @ti.kernel
@@ -96,9 +100,10 @@ class GhostParticles:
         self.cell = ti.field(ti.i32)    # cell of each ghost (binning)
         self.order = ti.field(ti.i32)   # binning permutation
         self.count = ti.field(ti.i32, shape=())   # ghosts in use this step (may exceed capacity: grow)
-        fb = ti.FieldsBuilder()
-        fb.dense(ti.i, capacity).place(self.x, self.v, self.m, self.rho, self.p, self.c, self.h, self.src,
-                                       self.flip, self.src_tmp, self.flip_tmp, self.cell, self.order)
+        fb = ti.FieldsBuilder()  # one array per field, as for the reals
+        for f in (self.x, self.v, self.m, self.rho, self.p, self.c, self.h, self.src, self.flip, self.src_tmp,
+                  self.flip_tmp, self.cell, self.order):
+            fb.dense(ti.i, capacity).place(f)
         self._tree = fb.finalize()
 
 
