@@ -34,7 +34,6 @@ class Simulation:
         self.adaptive = cfg.h_mode == "adaptive"
         self.h_max = float(st["h"].max())
         self._h_max = ti.field(float, shape=())
-        radius = self.kernel.support * self.h_max
         # adaptive h may shrink under compression: allocate cells for half the smallest initial support,
         # capped near the particle count (past the cap the cells grow wider: slower, never wrong)
         r_small = self.kernel.support * float(st["h"].min()) * (0.5 if self.adaptive else 1.0)
@@ -45,8 +44,7 @@ class Simulation:
                              grid=self.grid, adaptive_h=self.adaptive, eta_h=cfg.eta_h)
         self.integrator = Leapfrog()
         self.check = FailureCheck(cfg.dim, cfg.box_lo, cfg.box_hi, cfg.walls)
-        self.ghosts = GhostParticles(cfg.dim, 16)
-        self.ghosts = self._ghosts_for(radius)
+        self.ghosts = GhostParticles(cfg.dim, 64)  # grown (and retried) by _neighbours when too small
         self.t, self.steps, self.dt = 0.0, 0, None
         self.wall_crossings = 0  # particles reflected at a wall so far (walls.py, "Crossing")
         self.n_ghosts = 0
@@ -54,13 +52,6 @@ class Simulation:
         self._prime()
 
     # ------------------------------------------------------------------ neighbours and passes
-    def _ghosts_for(self, radius):
-        """A ghost set big enough for this configuration (count first, then allocate with headroom)."""
-        n = self.walls.generate(self.reals, self.ghosts, radius)
-        if n > self.ghosts.capacity:
-            self.ghosts = GhostParticles(self.dim, max(2 * n, 64))
-        return self.ghosts
-
     def _neighbours(self):
         radius = self.kernel.support * self.h_max
         if radius != self._radius:
