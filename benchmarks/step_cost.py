@@ -1,6 +1,7 @@
 """Cost of one step per method, in one process (ratios are what this measures; see benchmarks/NOTES.md).
 
     python benchmarks/step_cost.py 315 riemann riemann-muscl     # implosion quarter box, n = 315 (~1e5)
+    python benchmarks/step_cost.py 201 riemann@gaussian riemann@gaussian-tc   # method@kernel
 
 After 3 warm-up steps, the minimum over 3 blocks of 5 steps, the methods alternating; the first is the base.
 """
@@ -16,8 +17,11 @@ def main(argv):
     n, methods = int(argv[0]), argv[1:] or ["riemann", "riemann-muscl"]
     backend.init("cpu", "f64")
     sc = load_scene(SCENES_DIR / "implosion.py")
-    cfg = sc.resolve([("n", n), ("t_end", 1.0)])
-    sims = {m: Simulation(cfg, sc.initial_state(cfg), method=m) for m in methods}
+    sims = {}
+    for m in methods:
+        method, _, kernel = m.partition("@")
+        cfg = sc.resolve([("n", n), ("t_end", 1.0)] + ([("kernel", kernel)] if kernel else []))
+        sims[m] = Simulation(cfg, sc.initial_state(cfg), method=method)
     for s in sims.values():
         for _ in range(3):
             s.step(s.dt)

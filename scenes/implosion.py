@@ -5,7 +5,10 @@ p = 0.14 elsewhere, v = 0, gamma = 1.4, walls on all four sides. `geometry=full`
 [0, 0.6]^2 with the low state inside the diamond |x - 0.3| + |y - 0.3| < 0.15 (each quadrant of it is the
 canonical problem). Cell-centred square lattice of n x n particles (2n x 2n for the full box), symmetric
 under x <-> y; n must be odd so that no particle sits on the diaphragm x + y = 0.15 (an even n is raised by
-one, and meta.json records the n used). Constant h = h_factor dx. The shock runs into the corner, reflects,
+one, and meta.json records the n used). Constant h = h_factor dx. Kernel: the paper's Gaussian with the
+Thomas & Couchman gradient (`gaussian-tc`: W unchanged, |grad W| held at its peak for r < h/sqrt(2)), which
+stops light particles in the compressed corner from collapsing onto each other (docs/clumping.md); the
+paper's exact set-up is `--set kernel=gaussian`. The shock runs into the corner, reflects,
 and drives a jet along the diagonal; the flow stays symmetric about x = y.
 Default (n = 81, 3 methods, t_end = 0.6, 30 frames) runs in a few minutes on 2 cores:
     python -m tisph scenes/implosion.py
@@ -18,7 +21,7 @@ from tisph.config import SimConfig
 # ---------------------------------------------------------------- configuration
 CONFIG = SimConfig(
     dim=2, box_lo=(0.0, 0.0), box_hi=(0.3, 0.3), walls=(True, True), gamma=1.4,
-    method="riemann", methods=("classic", "riemann", "riemann-paper"), kernel="gaussian",
+    method="riemann", methods=("classic", "riemann", "riemann-paper"), kernel="gaussian-tc",
     h_mode="constant", n=81, t_end=0.6, frames=30, cfl=0.3,
     options=dict(
         geometry="quarter",    # quarter: [0, 0.3]^2 (canonical, default) | full: [0, 0.6]^2 with the diamond

@@ -100,7 +100,7 @@ def lattice(cfg):
 def kernel_shape(name, q):
     """W(q h, h) up to its normalisation (which cancels in the deposit's weights)."""
     q = np.asarray(q, float)
-    if name == "gaussian":
+    if name in ("gaussian", "gaussian-tc"):  # the same W (gaussian-tc changes only the gradient)
         return np.where(q < 3.0, np.exp(-q * q), 0.0)
     if name == "cubic":
         return np.where(q < 1.0, 1 - 1.5 * q ** 2 + 0.75 * q ** 3, np.where(q < 2.0, 0.25 * (2 - q) ** 3, 0.0))

@@ -83,6 +83,36 @@ def test_quarter_equals_quadrant_of_full_box(cpu64):
     assert np.abs(a["v"][ia] - b["v"][sel][ib]).max() < 1e-10
 
 
+def closest_pair(x):
+    """The smallest distance between two particles (brute force: the tests' n is small)."""
+    d2 = ((x[:, None, :] - x[None, :, :]) ** 2).sum(axis=-1)
+    np.fill_diagonal(d2, np.inf)
+    return float(np.sqrt(d2.min()))
+
+
+@pytest.mark.parametrize("kernel,clumps", [("gaussian-tc", False), ("gaussian", True)])
+def test_light_particles_do_not_clump(cpu64, kernel, clumps):
+    # Given the implosion at n = 41 with riemann (constant h: behind the shock the light gas is compressed
+    # 4-6x, so h grows to ~3 local spacings), at t = 0.05, 0.10, ..., 0.30 (after the start-up transient of
+    # the diaphragm),
+    cfg, sim = make(41, "riemann", kernel=kernel)
+    dx = 0.3 / 41
+    closest = []
+    for t in np.arange(1, 7) * 0.05:
+        sim.run(t)
+        closest.append(closest_pair(sim.state()["x"]) / dx)
+    print(f"{kernel}: closest pair / dx at t = 0.05 ... 0.3: " + " ".join(f"{c:.3g}" for c in closest))
+    if clumps:
+        # Then the paper's Gaussian, whose gradient vanishes at r -> 0, lets pairs collapse (measured 0.0036 dx
+        # by t = 0.3: the pressure conduction of u* removes the pressure that would push them apart,
+        # docs/clumping.md): this shows the test can see clumping,
+        assert min(closest) < 0.05
+    else:
+        # and the scene's default, the same W with the Thomas & Couchman gradient, keeps every pair beyond
+        # 0.2 dx (measured >= 0.22): shock compression alone brings neighbours to ~0.3 dx here
+        assert min(closest) > 0.2
+
+
 @pytest.fixture(scope="module")
 def early(cpu64):
     cfg, sim = make(121)

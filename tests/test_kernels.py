@@ -68,8 +68,10 @@ def test_gradient_odd_compact_and_consistent(cpu64, name, dim):
     # W and grad W vanish at and beyond the support,
     out = r >= kern.support * H
     assert np.all(w[out] == 0.0) and np.all(g[out] == 0.0)
-    # and grad W equals dW/dr x/r (central difference in r; relative error O(eps^2) ~ 1e-8, 1e-6 allowed)
-    inside = r < kern.support * H * 0.98
+    # and grad W equals dW/dr x/r (central difference in r; relative error O(eps^2) ~ 1e-8, 1e-6 allowed),
+    # outside the core of a kernel whose gradient is held at its peak inside q_c (Thomas & Couchman 1992)
+    core = getattr(kern, "core_q", 0.0) * H
+    inside = (r < kern.support * H * 0.98) & (r > core * 1.001)
     eps = 1e-5 * H
     unit = pts / r[:, None]
     w_p, _ = _eval(kern, unit * (r + eps)[:, None], H)
@@ -80,6 +82,14 @@ def test_gradient_odd_compact_and_consistent(cpu64, name, dim):
     assert np.allclose(radial[inside], dwdr[inside], atol=1e-6 * scale, rtol=0)
     # grad W points towards the centre (W' <= 0)
     assert np.all(radial <= 0.0)
+    if core:
+        # and inside the core |grad W| is its value at q_c, the kernel's steepest slope (to round-off)
+        at_c, _ = _eval(kern, np.vstack([unit[:1] * (core + eps), unit[:1] * (core - eps)]), H)
+        peak = abs(at_c[0] - at_c[1]) / (2 * eps)
+        held = r < core * 0.999
+        assert held.sum() > 10
+        assert np.allclose(-radial[held], peak, rtol=1e-6, atol=0)
+        assert np.all(-radial <= peak * (1 + 1e-6))
 
 
 def test_lattice_partition_of_unity(cpu64):
@@ -99,3 +109,23 @@ def test_unknown_kernel_is_a_clear_error():
         make_kernel("gauss", 2)
 
 
+
+
+@pytest.mark.parametrize("name", list(KERNELS))
+def test_gradient_factor_from_the_callers_inverse_distance(cpu64, name):
+    # Given the force pass's form f_inv_r(r2, 1/r, h) (it holds 1/r already), Then it is f(r2, h) to round-off
+    kern = make_kernel(name, 2)
+    r = np.random.default_rng(5).uniform(0.01, 1.1 * kern.support, 300) * H
+    a, b = ti.field(float, shape=len(r)), ti.field(float, shape=len(r))
+    rs = ti.field(float, shape=len(r))
+    rs.from_numpy(r)
+
+    @ti.kernel
+    def run():
+        for i in range(len(r)):
+            a[i] = kern.f(rs[i] * rs[i], H)
+            b[i] = kern.f_inv_r(rs[i] * rs[i], 1.0 / rs[i], H)
+
+    run()
+    fa, fb = a.to_numpy(), b.to_numpy()
+    assert np.allclose(fa, fb, rtol=1e-12, atol=1e-14 * np.abs(fa).max())

@@ -111,6 +111,11 @@ def test_limiter_does_not_overshoot_a_step(cpu64):
     out = _run_limit([[1.0, 0.1, 2.0, 2.0], [1.0, 0.1, 5.0, 0.3], [1.0, 0.1, 1.0, -1.0], [1.0, 0.1, 0.0, 0.9]])
     # Then no reconstructed value leaves [0.1, 1], and opposite or zero slopes give Phi = 0 (first order)
     assert np.all((out[:, :2] >= 0.1) & (out[:, :2] <= 1.0))
+    # and the two midpoint values never cross: the reconstructed jump keeps the sign of q_i - q_j (a reversed
+    # jump turned u* around and cooled a cold particle below u = 0 ahead of the Noh shock), here where both
+    # slopes (2.0) exceed the jump (0.9) they meet at the mean
+    assert np.all(out[:, 0] >= out[:, 1])
+    assert np.array_equal(out[0, :2], [0.55, 0.55])
     assert out[2, 2] == 0.0 and out[3, 2] == 0.0
     assert np.array_equal(out[2, :2], [1.0, 0.1])
     # and the limiter is symmetric in its arguments and never above 1

@@ -70,9 +70,9 @@ class Passes:
         x_ij = si.x - sj.x
         r2 = x_ij.dot(x_ij)
         hbar = 0.5 * (si.h + sj.h)
-        fw = self.kernel.f(r2, hbar)  # grad_i W_ij = fw x_ij; exactly 0 beyond the support
-        inside = (r2 > 0.0) & (fw != 0.0)  # neighbours j != i inside the support
         inv_r = ti.select(r2 > 0.0, 1.0 / ti.sqrt(ti.select(r2 > 0.0, r2, 1.0)), 0.0)
+        fw = self.kernel.f_inv_r(r2, inv_r, hbar)  # grad_i W_ij = fw x_ij; exactly 0 beyond the support
+        inside = (r2 > 0.0) & (fw != 0.0)  # neighbours j != i inside the support
         dv, du = self.method.force_pair(si, sj, x_ij, r2, inv_r, hbar, fw)
         acc.a += dv
         acc.du += du

@@ -151,9 +151,11 @@ class Simulation:
         return d
 
     def totals(self):
-        """Total mass, momentum (dim,) and energy sum m (u + |v|^2/2) of the real particles (float64)."""
-        d = self.reals.to_numpy(("m", "v", "u"))
-        m, v, u = (d[k].astype(np.float64) for k in ("m", "v", "u"))
+        """Total mass, momentum (dim,) and energy sum m (u + |v|^2/2) of the real particles (float64), summed in
+        scene order, so that the totals do not depend on the memory order the neighbour sort chose."""
+        d = self.reals.to_numpy(("m", "v", "u", "ident"))
+        order = np.argsort(d["ident"], kind="stable")
+        m, v, u = (d[k][order].astype(np.float64) for k in ("m", "v", "u"))
         return dict(mass=m.sum(), momentum=(m[:, None] * v).sum(axis=0),
                     energy=float((m * (u + 0.5 * (v * v).sum(axis=1))).sum()))
 

@@ -2,7 +2,8 @@
 
 Each kernel offers two `ti.func`s on the squared distance r2 = |x_ij|^2 (so the Gaussian needs no sqrt):
   w(r2, h) -> W(r, h)
-  f(r2, h) -> F with grad_i W_ij = F * x_ij, x_ij = x_i - x_j (F = W'(r)/r <= 0)
+  f(r2, h) -> F <= 0 with grad_i W_ij = F * x_ij, x_ij = x_i - x_j; F = W'(r)/r for every kernel but
+  `gaussian-tc`, whose gradient is held at its peak near r = 0 (see there).
 Both are exactly 0 at and beyond the support radius `support * h` (branch-free `ti.select`, so the pair loops
 vectorise). The normalisation sigma_d depends on `dim` only and is a Python number fixed at construction
 (SWIFT's kernel tables; TrixiParticles' normalization_factor).
@@ -48,8 +49,17 @@ def _pow(a, d: ti.template()):
     return res
 
 
+class _Kernel:
+    """What every kernel shares: `f_inv_r`, the gradient factor F for a caller that already holds 1/r."""
+
+    @ti.func
+    def f_inv_r(self, r2, inv_r, h):
+        """F of `f(r2, h)`; inv_r = 1/r (0 for the self pair) is there for kernels that can use it."""
+        return self.f(r2, h)
+
+
 @ti.data_oriented
-class Gaussian:
+class Gaussian(_Kernel):
     """The paper's kernel, eq. (4): W = sigma_d h^-d exp(-q^2), q = r/h, sigma_d = pi^(-d/2).
 
     Truncated at q = 3 and NOT renormalised: the truncation loses a fraction erfc(3) ~ 2.2e-5 (1D),
@@ -77,7 +87,7 @@ class Gaussian:
 
 
 @ti.data_oriented
-class CubicSpline:
+class CubicSpline(_Kernel):
     """Monaghan & Lattanzio (1985) M4 B-spline, support 2h; sigma_d = 2/3, 10/(7 pi), 1/pi."""
     support = 2.0
     mass_defect = 0.0
@@ -107,7 +117,7 @@ class CubicSpline:
 
 
 @ti.data_oriented
-class WendlandC2:
+class WendlandC2(_Kernel):
     """Wendland (1995) C2, support 2h (Dehnen & Aly 2012, table 1): 1D 5/8 (1-q/2)^3 (1.5q+1);
     2D/3D sigma (1-q/2)^4 (2q+1), sigma = 7/(4 pi), 21/(16 pi)."""
     support = 2.0
@@ -143,7 +153,45 @@ class WendlandC2:
         return self.sigma * _pow(ih, self.dim + 2) * shape
 
 
-KERNELS = {"gaussian": Gaussian, "cubic": CubicSpline, "wendland2": WendlandC2}
+@ti.data_oriented
+class GaussianTC(Gaussian):
+    """The paper's Gaussian W (eq. 4) with the Thomas & Couchman (1992, MNRAS 257, 11) gradient: inside the
+    radius of its steepest slope, q < q_c = 1/sqrt(2) (the inflection point of W), |dW/dr| is held at that
+    peak value instead of falling to 0 at r = 0; W itself (the density, eq. 1) is unchanged.
+
+    Why (docs/clumping.md): the Gaussian's gradient vanishes as r -> 0, so nothing pushes two particles that
+    meet apart. Under compression at constant h (the implosion's corner: h = 3 local spacings) the Riemann
+    methods' pressure conduction removes the pressure excess of an approaching pair, and pairs collapse to
+    1e-5 dx. With the held gradient every pair closer than q_c h repels with the largest pair force the
+    kernel has. The modified gradient is still odd and the same in the momentum and energy equations, so
+    momentum and total energy stay conserved to round-off; the momentum equation is no longer the exact
+    derivative of the summation density (as in Thomas & Couchman). On a lattice with h = 1.3 dx every
+    neighbour is at q >= 0.77 > q_c, so an unperturbed lattice sees the paper's kernel exactly."""
+    core_q = 0.7071067811865476  # q_c = 1/sqrt(2): |W'| is held at its value there for q < q_c
+
+    @ti.func
+    def f(self, r2, h):
+        ih = 1.0 / h
+        ih2 = ih * ih
+        q2 = r2 * ih2
+        base = -2.0 * ih2 * self.sigma * _pow(ih, self.dim)
+        # F = W'(r)/r; held W'(r) = W'(r_c) = base r_c e^-1/2 gives F = base e^-1/2 q_c / q (rsqrt: no division;
+        # q2 floored at 1e-12 so the self pair, x_ij = 0, stays finite in f32)
+        core = base * (0.6065306597126334 * self.core_q) * ti.rsqrt(ti.max(q2, 1e-12))
+        return ti.select(q2 < 9.0, ti.select(q2 < 0.5, core, base * exp_neg(-q2)), 0.0)
+
+    @ti.func
+    def f_inv_r(self, r2, inv_r, h):
+        """F with the core's q_c/q = q_c h / r from the caller's 1/r (the force pass has it: no extra sqrt or
+        division per pair); 0 for the self pair (inv_r = 0), whose x_ij = 0 anyway."""
+        ih = 1.0 / h
+        ih2 = ih * ih
+        q2 = r2 * ih2
+        base = -2.0 * ih2 * self.sigma * _pow(ih, self.dim)
+        core = base * (0.6065306597126334 * self.core_q) * (h * inv_r)
+        return ti.select(q2 < 9.0, ti.select(q2 < 0.5, core, base * exp_neg(-q2)), 0.0)
+
+KERNELS = {"gaussian": Gaussian, "cubic": CubicSpline, "wendland2": WendlandC2, "gaussian-tc": GaussianTC}
 
 
 def make_kernel(name, dim):
