@@ -21,10 +21,11 @@ def _rates(sim):
 
 
 @pytest.mark.parametrize("method", list(METHODS))
-@pytest.mark.parametrize("dim,n_side", [(2, 16), (3, 7)])
-def test_conservation_rates(cpu64, method, dim, n_side):
-    # Given random particles (density, pressure, velocity, h all varying) with no walls,
-    cfg, state = random_box_state(dim, n_side, seed=10 + dim, h_spread=0.3, method=method)
+@pytest.mark.parametrize("dim,n_side,kernel", [(2, 16, "gaussian"), (3, 7, "gaussian"), (2, 16, "gaussian-tc")])
+def test_conservation_rates(cpu64, method, dim, n_side, kernel):
+    # Given random particles (density, pressure, velocity, h all varying) with no walls, with the paper's
+    # kernel and with gaussian-tc (its gradient held at the peak near r = 0: a jitter of 0.3 dx puts pairs there),
+    cfg, state = random_box_state(dim, n_side, seed=10 + dim, h_spread=0.3, method=method, kernel=kernel)
     # When the force pass runs once,
     sim = Simulation(cfg, state)
     mom, energy = _rates(sim)

@@ -112,3 +112,21 @@ class Passes:
             cnt = 0
             self.grid.for_each_neighbour(si.x, reals, ghosts, self._pair_count_hook, si, cnt)
             out[i] = cnt
+
+    @ti.func
+    def _nearest_hook(self, si: ti.template(), src: ti.template(), j, acc: ti.template()):
+        if ti.static(not src.is_ghost):  # pairs of real particles only (a particle's own wall image is not one)
+            d = si.x - src.x[j]
+            r2 = d.dot(d)
+            acc = ti.min(acc, ti.select(j != si.h_index, r2, ti.math.inf))
+
+    @ti.kernel
+    def nearest(self, reals: ti.template(), ghosts: ti.template(), out: ti.template()):
+        """out[i] = squared distance from i to its nearest other real particle within the neighbour grid's
+        reach (inf if none): the particle-clumping diagnostic (docs/clumping.md)."""
+        for i in range(reals.n):
+            si = ti.Struct(x=reals.x[i], h_index=i)
+            r2 = ti.math.inf
+            self.grid.for_each_neighbour(si.x, reals, ghosts, self._nearest_hook, si, r2)
+            out[i] = r2
+

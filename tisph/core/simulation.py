@@ -54,6 +54,7 @@ class Simulation:
         self.check = FailureCheck(self.box)
         self.ghosts = GhostParticles(cfg.dim, 64, self.extra)  # grown (and retried) by _neighbours if too small
         self._pair_counts = ti.field(ti.i32, shape=self.n)  # count_pairs' output: one field, one compilation
+        self._nearest = ti.field(float, shape=self.n)       # closest_pair's output, likewise
         self.t, self.steps, self.dt = 0.0, 0, None
         self.wall_crossings = 0  # particles reflected at a wall so far (walls.py, "Crossing")
         self.n_ghosts = 0
@@ -173,6 +174,11 @@ class Simulation:
         self.reals.rho.from_numpy(np.asarray(snap["rho"], dtype=np_float()).reshape(self.n))
         self.t, self.steps = float(snap["t"]), int(snap["step"])
         self.dt, self.h_max = float(snap["dt"]), float(snap["h_max"])
+
+    def closest_pair(self):
+        """The smallest distance between two real particles now (within the support; inf if no pair)."""
+        self.passes.nearest(self.reals, self.ghosts, self._nearest)
+        return float(np.sqrt(self._nearest.to_numpy().min()))
 
     def count_pairs(self):
         """Ordered pairs (i, j != i) inside the support, reals and ghosts, at the current state."""

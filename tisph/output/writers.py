@@ -127,7 +127,9 @@ def _cell(v):
 
 
 class Diagnostics:
-    """diagnostics.csv: time, step, dt, mass, momentum components, total energy, min p, symmetry error.
+    """diagnostics.csv: time, step, dt, mass, momentum components, total energy, min p, wall crossings,
+    gradient fallbacks, the closest pair of real particles (a distance: particle clumping shows here), and the
+    scene's symmetry error.
 
     `metrics` maps extra column names to callables(state) -> float (the scene's symmetry_error). A metric
     that raises, or returns something that is not a finite number, is recorded as missing, and one warning
@@ -141,7 +143,8 @@ class Diagnostics:
         self._warned = set()
         cols = ["time", "step", "dt", "mass"] + [f"momentum_{a}" for a in "xyz"[:dim]] + ["energy", "min_p",
                                                                                          "wall_crossings",
-                                                                                         "gradient_fallbacks"]
+                                                                                         "gradient_fallbacks",
+                                                                                         "closest_pair"]
         cols += list(self.metrics)
         self.cols = cols
         kept = self._kept_rows(resume_step) if resume_step is not None else []
@@ -205,7 +208,7 @@ class Diagnostics:
         tot = sim.totals()
         st = state if state is not None else sim.state()
         row = [sim.t, sim.steps, sim.dt, tot["mass"], *tot["momentum"].tolist(), tot["energy"],
-               float(st["p"].min()), sim.wall_crossings, sim.gradient_fallbacks]
+               float(st["p"].min()), sim.wall_crossings, sim.gradient_fallbacks, sim.closest_pair()]
         row += [self._metric(name, fn, st) for name, fn in self.metrics.items()]
         self.rows.append(dict(zip(self.cols, row)))
         try:

@@ -215,3 +215,29 @@ def pressure_scatter(runs, path):
         fig.colorbar(sc, ax=row[-1], fraction=0.046)
     fig.tight_layout()
     fig.savefig(path)
+
+
+# ---------------------------------------------------------------------------------------------- resolution
+def resolution_chart(rows, conv, path):
+    """Implosion at resolution (tisph.studies.implosion_resolution): left, the closest pair / dx over time per
+    method (colour) and n (line style, coarse to fine); right, the self-convergence L1(rho) against n per
+    method at each checkpoint time (solid t = 0.1, dashed t = 0.6)."""
+    fig = _figure((10.5, 4.2), 90)
+    ax, bx = fig.add_subplot(1, 2, 1), fig.add_subplot(1, 2, 2)
+    ns = sorted({r["n"] for r in rows})
+    for r in rows:
+        if r.get("times"):
+            ax.plot(r["times"], r["closest"], LINES[ns.index(r["n"]) % len(LINES)],
+                    color=COLOURS.get(r["method"], "grey"), label=f"{r['method']} n = {r['n']}")
+    ax.axhline(0.2, color="grey", lw=0.8)
+    ax.set(yscale="log", xlabel="t", ylabel="closest pair / dx", title="particle clumping")
+    ax.legend(fontsize=6, ncol=2)
+    for method, by_t in conv.items():
+        for t, e in by_t.items():
+            bx.plot(e["n"], e["rho"], "-o" if t == "0.1" else "--s", color=COLOURS.get(method, "grey"),
+                    label=f"{method} t = {t} (ref. n = {e['ref']})")
+    bx.set(xscale="log", yscale="log", xlabel="n (particles per side)", ylabel="L1(ρ) against the finest run",
+           title="self-convergence")
+    bx.legend(fontsize=6)
+    fig.tight_layout()
+    fig.savefig(path)
