@@ -12,7 +12,7 @@ grad_i W_ij = F_ij x_ij):
 exact for linear fields whatever the disorder. Where M_i is nearly singular (too few or one-sided
 neighbours: det M_i below 1e-3 (tr M_i / d)^d) the plain SPH gradient g_i is used instead and the particle is
 counted (diagnostics.csv `gradient_fallbacks`). Ghosts then receive their sources' gradients, mirrored
-(walls.py `fill_gradients`). Also stores the local mean spacing (m/rho)^(1/d) for the close-pair switch.
+(walls.py `fill_gradients`). Also stores 1 / the local mean spacing, (rho/m)^(1/d), for the close-pair switch.
 Gather only (docs/design.md rule 8): no atomics on floats, bitwise deterministic.
 """
 import taichi as ti
@@ -40,7 +40,7 @@ class GradientPass:
 
     @ti.kernel
     def run(self, reals: ti.template(), ghosts: ti.template()) -> ti.i32:
-        """Fill reals.grad_v, grad_p, grad_rho and spacing; returns the number of plain-gradient fallbacks."""
+        """Fill reals.grad_v, grad_p, grad_rho and inv_spacing; returns the number of plain-gradient fallbacks."""
         fallbacks = 0
         for i in range(reals.n):
             si = self.view(x=reals.x[i], v=reals.v[i], rho=reals.rho[i], p=reals.p[i], h=reals.h[i])
@@ -59,5 +59,5 @@ class GradientPass:
                 reals.grad_rho[i] = acc.gr
                 reals.grad_v[i] = acc.gv
                 fallbacks += 1
-            reals.spacing[i] = ti.pow(reals.m[i] / reals.rho[i], 1.0 / self.dim)
+            reals.inv_spacing[i] = ti.pow(reals.rho[i] / reals.m[i], 1.0 / self.dim)
         return fallbacks

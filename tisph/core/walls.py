@@ -116,7 +116,7 @@ class MirrorWalls:
             ghosts.grad_p[k] = s * reals.grad_p[i]
             ghosts.grad_rho[k] = s * reals.grad_rho[i]
             ghosts.grad_v[k] = reals.grad_v[i] * s.outer_product(s)
-            ghosts.spacing[k] = reals.spacing[i]
+            ghosts.inv_spacing[k] = reals.inv_spacing[i]
 
     @ti.kernel
     def fill_state(self, reals: ti.template(), ghosts: ti.template(), n: ti.i32):

@@ -15,7 +15,6 @@ q^R and q^L exactly, which keeps the pair terms antisymmetric and momentum and e
 import taichi as ti
 
 from ..backend import is_f64
-from .kernels import exp_neg
 
 
 @ti.func
@@ -64,10 +63,15 @@ def midpoint_states(q_i, q_j, s_i, s_j, phi):
 
 
 @ti.func
-def close_pair_factor(r, hbar, spacing):
-    """MAGMA2's switch (S2): exp(-((eta - eta_c)/0.2)^2) for eta = r/hbar < eta_c = spacing/hbar, else 1.
-    Multiplies Phi, so pairs closer than the mean particle spacing get the full first-order dissipation
-    (damps particle noise and pairing)."""
-    ih = 1.0 / hbar
-    d = (r - spacing) * ih * 5.0
-    return ti.select(r < spacing, exp_neg(-d * d), 1.0)
+def close_pair_factor(r, inv_spacing):
+    """The close-pair switch (S2, after MAGMA2): 1 for r >= the local mean spacing s, and for r < s
+    (1 - (x / 0.52)^2)^4 with x = 1 - r/s, 0 beyond x = 0.52. Multiplies Phi, so pairs closer than the mean
+    particle spacing get the full first-order dissipation (damps particle noise and pairing).
+
+    MAGMA2 uses exp(-((r - s) / (0.2 hbar))^2); at hbar = 1.3 s (the lattice) that is exp(-(x / 0.26)^2),
+    which (1 - y^2/4)^4, y = x / 0.26, follows to within 0.08. The polynomial on 1/s (stored per particle)
+    needs no division and no exp in the pair loop (docs/performance.md §4)."""
+    x = 1.0 - r * inv_spacing
+    t = ti.max(1.0 - x * x * 3.698224852071006, 0.0)  # 1 / 0.52^2
+    t2 = t * t
+    return ti.select(x > 0.0, t2 * t2, 1.0)

@@ -29,19 +29,20 @@ from .riemann import Riemann
 class RiemannMUSCL(Riemann):
     name = "riemann-muscl"
     needs_gradients = True
+    reconstruct_impedance = True
 
     def pair_fields(self):
         d = self.dim
         return {"grad_v": ti.types.matrix(d, d, float),  # grad_v[k, l] = d v_k / d x_l (renormalised, S1)
                 "grad_p": ti.types.vector(d, float),
                 "grad_rho": ti.types.vector(d, float),
-                "spacing": float}                          # (m / rho)^(1/dim): the local mean spacing
+                "inv_spacing": float}                      # (rho / m)^(1/dim): 1 / the local mean spacing
 
     @ti.func
     def force_pair(self, si, sj, x_ij, r2, inv_r, hbar, fw):
         """Eqs. (17)-(18) of `riemann` with the reconstructed pair states of the module docstring."""
         r = r2 * inv_r
-        limit = close_pair_factor(r, hbar, 0.5 * (si.spacing + sj.spacing))
+        limit = close_pair_factor(r, 0.5 * (si.inv_spacing + sj.inv_spacing))
         # normal velocity (times r) and its slopes along x_ij
         w_i, w_j = si.v.dot(x_ij), sj.v.dot(x_ij)
         sw_i, sw_j = x_ij.dot(si.grad_v @ x_ij), x_ij.dot(sj.grad_v @ x_ij)
@@ -51,8 +52,10 @@ class RiemannMUSCL(Riemann):
         wl, wr = midpoint_states(w_i, w_j, sw_i, sw_j, limit * phi_w)
         pl, pr = midpoint_states(si.p, sj.p, sp_i, sp_j, limit * phi_p)
         rl, rr_ = midpoint_states(si.rho, sj.rho, sr_i, sr_j, limit * phi_r)
-        z_i = ti.sqrt(self.eos.gamma * pl * rl)     # Z = rho c of the reconstructed states
-        z_j = ti.sqrt(self.eos.gamma * pr * rr_)
+        z_i, z_j = si.rho * si.c, sj.rho * sj.c
+        if ti.static(self.reconstruct_impedance):
+            z_i = ti.sqrt(self.eos.gamma * pl * rl)     # Z = rho c of the reconstructed states
+            z_j = ti.sqrt(self.eos.gamma * pr * rr_)
         zs = z_i + z_j
         d2 = eta_term(r2, hbar)
         rr = si.rho * sj.rho
