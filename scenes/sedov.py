@@ -100,8 +100,10 @@ def lattice(cfg):
 def kernel_shape(name, q):
     """W(q h, h) up to its normalisation (which cancels in the deposit's weights)."""
     q = np.asarray(q, float)
-    if name in ("gaussian", "gaussian-tc"):  # the same W (gaussian-tc changes only the gradient)
+    if name == "gaussian":
         return np.where(q < 3.0, np.exp(-q * q), 0.0)
+    if name == "gaussian-tc":
+        return np.where(q < 3.0, np.exp(-q * q) - np.exp(-9.0) * (10.0 - q * q), 0.0)
     if name == "cubic":
         return np.where(q < 1.0, 1 - 1.5 * q ** 2 + 0.75 * q ** 3, np.where(q < 2.0, 0.25 * (2 - q) ** 3, 0.0))
     return np.where(q < 2.0, (1 - 0.5 * q) ** 4 * (2 * q + 1), 0.0)  # wendland2 (3D form; 2D: same shape)

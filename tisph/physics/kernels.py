@@ -154,42 +154,67 @@ class WendlandC2(_Kernel):
 
 
 @ti.data_oriented
-class GaussianTC(Gaussian):
-    """The paper's Gaussian W (eq. 4) with the Thomas & Couchman (1992, MNRAS 257, 11) gradient: inside the
-    radius of its steepest slope, q < q_c = 1/sqrt(2) (the inflection point of W), |dW/dr| is held at that
-    peak value instead of falling to 0 at r = 0; W itself (the density, eq. 1) is unchanged.
+class GaussianTC(_Kernel):
+    """tisph's Gaussian: the paper's kernel (eq. 4) made smooth at its cut-off, with the Thomas & Couchman
+    (1992, MNRAS 257, 11) gradient near r = 0. The implosion's default.
 
-    Why (docs/clumping.md): the Gaussian's gradient vanishes as r -> 0, so nothing pushes two particles that
-    meet apart. Under compression at constant h (the implosion's corner: h = 3 local spacings) the Riemann
-    methods' pressure conduction removes the pressure excess of an approaching pair, and pairs collapse to
-    1e-5 dx. With the held gradient every pair closer than q_c h repels with the largest pair force the
-    kernel has. The modified gradient is still odd and the same in the momentum and energy equations, so
-    momentum and total energy stay conserved to round-off; the momentum equation is no longer the exact
-    derivative of the summation density (as in Thomas & Couchman). On a lattice with h = 1.3 dx every
-    neighbour is at q >= 0.77 > q_c, so an unperturbed lattice sees the paper's kernel exactly."""
+    W = sigma h^-d [exp(-q^2) - e^-9 (10 - q^2)] for q = r/h < 3, else 0: the subtracted term (at most 1.2e-3
+    of the peak) makes W and its gradient vanish at q = 3, so W is C^1 where the paper's truncated Gaussian
+    jumps by e^-9 sigma h^-d. A pair at the cut-off then contributes nothing either side of it, and the
+    round-off that decides on which side it lies (different for a particle and its mirror image) cannot
+    change a sum by more than round-off: the x <-> y symmetry of the implosion survives long runs. sigma is
+    the exact normalisation of this W (int W = 1 to round-off, no truncation defect).
+
+    The gradient: inside the radius of its steepest slope, q < q_c = 1/sqrt(2) (the inflection point), |dW/dr|
+    is held at its value at q_c instead of falling to 0 at r = 0. Why (docs/clumping.md): the Gaussian's
+    gradient vanishes as r -> 0, so nothing pushes two particles that meet apart; under compression at
+    constant h (the implosion's corner: h = 3 local spacings) the Riemann methods' pressure conduction removes
+    the pressure excess of an approaching pair, and pairs collapse to 1e-5 dx. With the held gradient every
+    pair closer than q_c h repels with the largest pair force the kernel has. The gradient is still odd and
+    the same in the momentum and energy equations, so momentum and total energy stay conserved to round-off;
+    the momentum equation is no longer the exact derivative of the summation density (as in Thomas &
+    Couchman). On a lattice with h = 1.3 dx every neighbour is at q >= 0.77 > q_c."""
+    support = 3.0
+    mass_defect = 0.0
     core_q = 0.7071067811865476  # q_c = 1/sqrt(2): |W'| is held at its value there for q < q_c
+    E9 = math.exp(-9.0)
+
+    def __init__(self, dim):
+        self.dim = dim
+        e9, rp = self.E9, math.sqrt(math.pi)
+        integral = {1: rp * math.erf(3.0) - 42.0 * e9,                      # int over |q| < 3 of the bracket
+                    2: math.pi * (1.0 - 50.5 * e9),
+                    3: math.pi * rp * math.erf(3.0) - (6.0 + 165.6) * math.pi * e9}[dim]
+        self.sigma = 1.0 / integral
+        self.held = math.exp(-0.5) - e9  # the bracket's q^2-derivative at q_c, times -1
+
+    @ti.func
+    def w(self, r2, h):
+        ih = 1.0 / h
+        q2 = r2 * ih * ih
+        return ti.select(q2 < 9.0, self.sigma * _pow(ih, self.dim) * (exp_neg(-q2) - self.E9 * (10.0 - q2)), 0.0)
+
+    @ti.func
+    def _f(self, q2, ih, q_c_over_q):
+        """F = W'(r)/r = -2 sigma h^-(d+2) (exp(-q^2) - e^-9); held W'(r) = W'(r_c) inside q_c gives
+        F = F(q_c) q_c / q."""
+        base = -2.0 * ih * ih * self.sigma * _pow(ih, self.dim)
+        return ti.select(q2 < 9.0, ti.select(q2 < 0.5, base * self.held * q_c_over_q,
+                                             base * (exp_neg(-q2) - self.E9)), 0.0)
 
     @ti.func
     def f(self, r2, h):
         ih = 1.0 / h
-        ih2 = ih * ih
-        q2 = r2 * ih2
-        base = -2.0 * ih2 * self.sigma * _pow(ih, self.dim)
-        # F = W'(r)/r; held W'(r) = W'(r_c) = base r_c e^-1/2 gives F = base e^-1/2 q_c / q (rsqrt: no division;
-        # q2 floored at 1e-12 so the self pair, x_ij = 0, stays finite in f32)
-        core = base * (0.6065306597126334 * self.core_q) * ti.rsqrt(ti.max(q2, 1e-12))
-        return ti.select(q2 < 9.0, ti.select(q2 < 0.5, core, base * exp_neg(-q2)), 0.0)
+        q2 = r2 * ih * ih
+        # q_c / q by rsqrt (no division); q2 floored at 1e-12 so the self pair, x_ij = 0, stays finite in f32
+        return self._f(q2, ih, self.core_q * ti.rsqrt(ti.max(q2, 1e-12)))
 
     @ti.func
     def f_inv_r(self, r2, inv_r, h):
-        """F with the core's q_c/q = q_c h / r from the caller's 1/r (the force pass has it: no extra sqrt or
-        division per pair); 0 for the self pair (inv_r = 0), whose x_ij = 0 anyway."""
+        """F with q_c/q = q_c h / r from the caller's 1/r (the force pass has it: no extra sqrt or division per
+        pair); 0 for the self pair (inv_r = 0), whose x_ij = 0 anyway."""
         ih = 1.0 / h
-        ih2 = ih * ih
-        q2 = r2 * ih2
-        base = -2.0 * ih2 * self.sigma * _pow(ih, self.dim)
-        core = base * (0.6065306597126334 * self.core_q) * (h * inv_r)
-        return ti.select(q2 < 9.0, ti.select(q2 < 0.5, core, base * exp_neg(-q2)), 0.0)
+        return self._f(r2 * ih * ih, ih, self.core_q * h * inv_r)
 
 KERNELS = {"gaussian": Gaussian, "cubic": CubicSpline, "wendland2": WendlandC2, "gaussian-tc": GaussianTC}
 
