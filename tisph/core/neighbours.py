@@ -1,6 +1,6 @@
 """Neighbour search by grid binning (docs/design.md §3.3), exact and dimension-generic.
 
-Every step: count particles per cell (cell width >= the largest kernel support), exclusive scan, and reorder
+Every step: count particles per cell (cell width >= half the largest kernel support), exclusive scan, and reorder
 the real particles physically into cell order (3-14x faster pair loops than an unsorted order,
 docs/performance.md §2). Ghosts are binned the same way into their own ranges. No per-cell capacity, no neighbour
 cap, nothing truncated. Counting uses integer atomics (order-independent); the scan and the scatter are
@@ -8,7 +8,7 @@ serial, so the order inside a cell is the previous memory order and runs are bit
 PrefixSumExecutor does not run on ti.cpu (docs/design.md §2.1); the serial scan over cells costs ~1 % of a step.
 
 A pair loop calls `for_each_neighbour(xi, reals, ghosts, hook, si, acc)`: for each cell row along axis 0
-(3^(dim-1) rows, each a contiguous index range) it calls `hook(si, src, j, acc)` for every candidate j of
+((2 reach + 1)^(dim-1) rows, each a contiguous index range of 2 reach + 1 cells) it calls `hook(si, src, j, acc)` for every candidate j of
 both sets; `hook` does the distance test (branch-free) and accumulates into `acc`.
 """
 import itertools
@@ -19,8 +19,11 @@ import taichi as ti
 
 @ti.data_oriented
 class CellGrid:
-    def __init__(self, box, n_real, max_cells):
+    REACH = 2  # cells per support radius: the search covers +-REACH cells per axis (see set_support)
+
+    def __init__(self, box, n_real, max_cells, reach=None):
         """Cells over `box` (a core.box.Box) plus one support beyond it, for n_real particles."""
+        self.reach = int(reach if reach is not None else self.REACH)
         self.dim = dim = box.dim
         self.box_lo = np.asarray(box.lo, float)
         self.box_hi = np.asarray(box.hi, float)
@@ -38,22 +41,25 @@ class CellGrid:
         self.cell = ti.field(ti.i32, shape=n_real)    # cell of each real particle
         self.order = ti.field(ti.i32, shape=n_real)   # order[k] = particle that goes to slot k
         # rows of neighbouring cells: offsets along axes 1..dim-1 (axis 0 is the contiguous range)
-        self.row_offsets = list(itertools.product((-1, 0, 1), repeat=dim - 1))
+        self.row_offsets = list(itertools.product(range(-self.reach, self.reach + 1), repeat=dim - 1))
         self.width = None
         self.cells_in_use = None
 
     def set_support(self, radius):
-        """Choose cells of width >= radius covering the box plus `radius` beyond each wall (ghosts live
-        there). If that needs more than max_cells, the cells get wider (slower, still exact)."""
+        """Choose cells of width >= radius / reach covering the box plus `radius` beyond each wall (ghosts
+        live there), so that every neighbour within `radius` lies within `reach` cells along each axis. With
+        reach 2 the (2 reach + 1)^dim cells searched cover 6.25 R^2 (2D) and 15.6 R^3 (3D) against 9 R^2 and
+        27 R^3 for cells of width R: 1.4x and 1.7x fewer candidates per neighbour (docs/performance.md §2).
+        If that needs more than max_cells, the cells get wider (slower, still exact)."""
         lo = self.box_lo - radius
         ext = (self.box_hi - self.box_lo) + 2.0 * radius
-        width = float(radius)
+        width = float(radius) / self.reach
         while True:
             n = np.maximum(1, np.floor(ext / width * (1.0 - 1e-12)).astype(int))
             if int(np.prod(n)) <= self.max_cells:
                 break
             width *= 1.05
-        width = float(np.max(ext / n))  # every cell at least `radius` wide along every axis
+        width = float(np.max(ext / n))  # every cell at least `radius / reach` wide along every axis
         self.width, self.cells_in_use = width, int(np.prod(n))
         self._set_geometry(np.asarray(lo, np.float64), np.asarray(n, np.int32), 1.0 / width)
 
@@ -129,8 +135,8 @@ class CellGrid:
                            si: ti.template(), acc: ti.template()):
         c = self.cell_coords(xi)
         n = self.ncell[None]
-        x0 = ti.max(c[0] - 1, 0)
-        x1 = ti.min(c[0] + 1, n[0] - 1)
+        x0 = ti.max(c[0] - self.reach, 0)
+        x1 = ti.min(c[0] + self.reach, n[0] - 1)
         for off in ti.static(self.row_offsets):
             inside = True
             row = ti.Vector.zero(ti.i32, self.dim)
@@ -146,9 +152,10 @@ class CellGrid:
                     hook(si, ghosts, j, acc)
 
 
-def max_cells_for(box, radius, factor=1.0):
-    """Cells needed for width `radius * factor` over the padded box (for the allocation)."""
+def max_cells_for(box, radius, factor=1.0, reach=None):
+    """Cells needed for width `radius * factor / reach` over the padded box (for the allocation)."""
+    reach = CellGrid.REACH if reach is None else reach
     ext = np.asarray(box.hi, float) - np.asarray(box.lo, float) + 2.0 * radius
-    return int(np.prod(np.maximum(1, np.floor(ext / (radius * factor)).astype(int))))
+    return int(np.prod(np.maximum(1, np.floor(ext / (radius * factor / reach)).astype(int))))
 
 

@@ -43,7 +43,7 @@ class Simulation:
         r_small = self.kernel.support * float(st["h"].min()) * (0.5 if self.adaptive else 1.0)
         self.box = Box.of(cfg)
         need = max_cells_for(self.box, r_small)
-        self.grid = CellGrid(self.box, self.n, min(need, 2 * self.n + 4096))
+        self.grid = CellGrid(self.box, self.n, min(need, 4 * self.n + 4096))
         self.walls = MirrorWalls(self.box)
         self.passes = Passes(dim=cfg.dim, kernel=self.kernel, eos=self.eos, method=self.method,
                              grid=self.grid, adaptive_h=self.adaptive, eta_h=cfg.eta_h)
