@@ -24,7 +24,7 @@ from tisph.config import SimConfig
 # ---------------------------------------------------------------- configuration
 CONFIG = SimConfig(
     dim=2, box_lo=(-0.5, -0.5), box_hi=(0.5, 0.5), walls=(True, True), gamma=5.0 / 3.0,
-    method="riemann", methods=("classic", "riemann"), kernel="gaussian",
+    method="riemann", methods=("classic", "riemann", "riemann-muscl", "riemann-muscl-cg"), kernel="gaussian",
     h_mode="constant", n=64, t_end=1.0, frames=10, cfl=0.3,
     options=dict(
         h_factor=1.3,        # h = h_factor * dx (constant)

@@ -5,7 +5,7 @@ import pytest
 import taichi as ti
 
 from tisph.core.simulation import Simulation
-from tisph.physics.reconstruction import midpoint_states, van_leer
+from tisph.physics.reconstruction import midpoint_states, ordered_midpoint_states, van_leer
 from tisph.scene import SCENES_DIR, load_scene
 from tisph.config import SimConfig
 from tisph.scene import InitialState
@@ -82,14 +82,17 @@ def _limit(q: ti.types.ndarray(), out: ti.types.ndarray()):
     for k in range(q.shape[0]):
         phi = van_leer(q[k, 2], q[k, 3])
         a, b = midpoint_states(q[k, 0], q[k, 1], q[k, 2], q[k, 3], phi)
+        c, e = ordered_midpoint_states(q[k, 0], q[k, 1], q[k, 2], q[k, 3], phi)
         out[k, 0] = a
         out[k, 1] = b
         out[k, 2] = phi
+        out[k, 3] = c
+        out[k, 4] = e
 
 
 def _run_limit(rows):
     q = np.asarray(rows, float)
-    out = np.zeros((len(q), 3))
+    out = np.zeros((len(q), 5))
     _limit(q, out)
     return out
 
@@ -111,11 +114,14 @@ def test_limiter_does_not_overshoot_a_step(cpu64):
     out = _run_limit([[1.0, 0.1, 2.0, 2.0], [1.0, 0.1, 5.0, 0.3], [1.0, 0.1, 1.0, -1.0], [1.0, 0.1, 0.0, 0.9]])
     # Then no reconstructed value leaves [0.1, 1], and opposite or zero slopes give Phi = 0 (first order)
     assert np.all((out[:, :2] >= 0.1) & (out[:, :2] <= 1.0))
-    # and the two midpoint values never cross: the reconstructed jump keeps the sign of q_i - q_j (a reversed
-    # jump turned u* around and cooled a cold particle below u = 0 ahead of the Noh shock), here where both
-    # slopes (2.0) exceed the jump (0.9) they meet at the mean
-    assert np.all(out[:, 0] >= out[:, 1])
-    assert np.array_equal(out[0, :2], [0.55, 0.55])
+    # and the ordered midpoint values never cross: the reconstructed jump keeps the sign of q_i - q_j (a
+    # reversed pressure jump turned u* around and cooled a cold particle below u = 0 ahead of the Noh shock),
+    # here where both slopes (2.0) exceed the jump (0.9) they meet at the mean
+    assert np.all(out[:, 3:] >= 0.1) & np.all(out[:, 3:] <= 1.0)
+    assert np.all(out[:, 3] >= out[:, 4])
+    assert np.array_equal(out[0, 3:], [0.55, 0.55])
+    # (midpoint_states, used where a crossing is harmless, lets them cross there: 0.1 and 1.0)
+    assert np.array_equal(out[0, :2], [0.1, 1.0])
     assert out[2, 2] == 0.0 and out[3, 2] == 0.0
     assert np.array_equal(out[2, :2], [1.0, 0.1])
     # and the limiter is symmetric in its arguments and never above 1

@@ -54,10 +54,14 @@ class GradientPass:
                 reals.grad_p[i] = inv @ acc.gp
                 reals.grad_rho[i] = inv @ acc.gr
                 reals.grad_v[i] = acc.gv @ inv
+                if ti.static(hasattr(reals, "renorm")):
+                    reals.renorm[i] = inv
             else:  # the plain SPH gradients
                 reals.grad_p[i] = acc.gp
                 reals.grad_rho[i] = acc.gr
                 reals.grad_v[i] = acc.gv
+                if ti.static(hasattr(reals, "renorm")):
+                    reals.renorm[i] = ti.Matrix.identity(float, self.dim)
                 fallbacks += 1
             reals.inv_spacing[i] = ti.pow(reals.rho[i] / reals.m[i], 1.0 / self.dim)
         return fallbacks

@@ -117,6 +117,8 @@ class MirrorWalls:
             ghosts.grad_rho[k] = s * reals.grad_rho[i]
             ghosts.grad_v[k] = reals.grad_v[i] * s.outer_product(s)
             ghosts.inv_spacing[k] = reals.inv_spacing[i]
+            if ti.static(hasattr(ghosts, "renorm")):
+                ghosts.renorm[k] = reals.renorm[i] * s.outer_product(s)
 
     @ti.kernel
     def fill_state(self, reals: ti.template(), ghosts: ti.template(), n: ti.i32):

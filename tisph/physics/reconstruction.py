@@ -8,9 +8,9 @@ line of centres are s_i = grad q_i . x_ij and s_j = grad q_j . x_ij; the midpoin
 
 with the van Leer limiter Phi = max(0, min(1, 4 A / (1 + A)^2)), A = s_i / s_j, which equals
 4 s_i s_j / (s_i + s_j)^2 when the slopes agree in sign and 0 otherwise (it never exceeds 1). Phi is symmetric
-in i and j, and each value is clipped into its own half of the pair's range (a symmetric bound, so a step
-between two particles never overshoots either state and the two values never cross): swapping i and j swaps
-q^R and q^L exactly, which keeps the pair terms antisymmetric and momentum and energy conserved to round-off.
+in i and j, and the values are clipped into the pair's range (or each into its own half of it, so that they
+cannot cross: `ordered_midpoint_states`), a symmetric bound, so a step between two particles never
+overshoots either state: swapping i and j swaps q^R and q^L exactly, which keeps the pair terms antisymmetric and momentum and energy conserved to round-off.
 """
 import taichi as ti
 
@@ -48,14 +48,23 @@ def van_leer3(a_i, a_j, b_i, b_j, c_i, c_j):
 
 @ti.func
 def midpoint_states(q_i, q_j, s_i, s_j, phi):
-    """(q_i^R, q_j^L): the limited linear reconstructions of q to the pair midpoint (S2), each clipped to its
-    own half of the pair's range, [q_i, mean] and [q_j, mean] with mean = (q_i + q_j)/2.
+    """(q_i^R, q_j^L): the limited linear reconstructions of q to the pair midpoint (S2), clipped to the
+    pair's range. The two values may cross (a smooth field with curvature): used for the normal velocity and
+    the density, where a crossed jump only switches p*_b off or changes Z slightly."""
+    lo = ti.min(q_i, q_j)
+    hi = ti.max(q_i, q_j)
+    return (ti.min(ti.max(q_i - 0.5 * phi * s_i, lo), hi), ti.min(ti.max(q_j + 0.5 * phi * s_j, lo), hi))
 
-    The half-range bound keeps the reconstructed jump q_i^R - q_j^L of the sign of q_i - q_j and no larger:
-    the two states may meet (a linear field: both equal the mean) but never cross. Where both slopes are
-    steeper than the pair's own difference (a particle just ahead of a strong shock, whose gradient sees the
-    shocked gas), a bound to the whole range let them cross, so the jump in u* reversed sign and the Riemann
-    solution cooled the cold particle below u = 0 (the Noh problem at t = 0.596)."""
+
+@ti.func
+def ordered_midpoint_states(q_i, q_j, s_i, s_j, phi):
+    """midpoint_states clipped to each side's own half of the pair's range, [q_i, mean] and [q_j, mean] with
+    mean = (q_i + q_j)/2, so that the reconstructed jump q_i^R - q_j^L keeps the sign of q_i - q_j and is no
+    larger: the two values may meet (a linear field: both equal the mean) but never cross. Used for the
+    pressure jump of u*, the conduction-like term (p_i - p_j)/(Z_i + Z_j): where both slopes are steeper than
+    the pair's own difference (a particle just ahead of a strong shock, whose gradient sees the shocked gas),
+    a crossed jump reversed u* and the Riemann solution cooled the cold particle below u = 0 (the Noh problem
+    at t = 0.596 with the whole-range bound)."""
     mean = 0.5 * (q_i + q_j)
     qr = ti.min(ti.max(q_i - 0.5 * phi * s_i, ti.min(q_i, mean)), ti.max(q_i, mean))
     ql = ti.min(ti.max(q_j + 0.5 * phi * s_j, ti.min(q_j, mean)), ti.max(q_j, mean))
@@ -75,3 +84,4 @@ def close_pair_factor(r, inv_spacing):
     t = ti.max(1.0 - x * x * 3.698224852071006, 0.0)  # 1 / 0.52^2
     t2 = t * t
     return ti.select(x > 0.0, t2 * t2, 1.0)
+

@@ -1,9 +1,9 @@
 """METHODS: name -> method class. The CLI's choices and the parametrised tests read this registry."""
 from .classic import Classic
 from .riemann import Riemann, RiemannAcoustic, RiemannPaper
-from .riemann_muscl import RiemannMUSCL
+from .riemann_muscl import RiemannMUSCL, RiemannMUSCLCorrected
 
-METHODS = {cls.name: cls for cls in (Classic, Riemann, RiemannPaper, RiemannAcoustic, RiemannMUSCL)}
+METHODS = {cls.name: cls for cls in (Classic, Riemann, RiemannPaper, RiemannAcoustic, RiemannMUSCL, RiemannMUSCLCorrected)}
 
 
 def make_method(name, **kw):

@@ -19,7 +19,7 @@ energy are conserved exactly in semi-discrete form, as for `riemann`. Gradients:
 """
 import taichi as ti
 
-from ..reconstruction import close_pair_factor, midpoint_states, van_leer3
+from ..reconstruction import close_pair_factor, midpoint_states, ordered_midpoint_states, van_leer3
 from ..riemann_solvers import contact_velocity_inv, split_pressure_inv
 from .base import eta_term
 from .riemann import Riemann
@@ -50,7 +50,7 @@ class RiemannMUSCL(Riemann):
         sr_i, sr_j = si.grad_rho.dot(x_ij), sj.grad_rho.dot(x_ij)
         phi_w, phi_p, phi_r = van_leer3(sw_i, sw_j, sp_i, sp_j, sr_i, sr_j)
         wl, wr = midpoint_states(w_i, w_j, sw_i, sw_j, limit * phi_w)
-        pl, pr = midpoint_states(si.p, sj.p, sp_i, sp_j, limit * phi_p)
+        pl, pr = ordered_midpoint_states(si.p, sj.p, sp_i, sp_j, limit * phi_p)
         rl, rr_ = midpoint_states(si.rho, sj.rho, sr_i, sr_j, limit * phi_r)
         z_i, z_j = si.rho * si.c, sj.rho * sj.c
         if ti.static(self.reconstruct_impedance):
@@ -65,4 +65,42 @@ class RiemannMUSCL(Riemann):
         p_star = split_pressure_inv(si.p, z_i, sj.p, z_j, phi, inv_z)
         u_star = contact_velocity_inv(pl, -w_i * inv_r, z_i, pr, -w_j * inv_r, z_j, inv_z)
         coef = 2.0 * sj.m * p_star * (inv * zs * d2)  # 2 m_j p*/(rho_i rho_j)
+        return self.pair_result(si, sj, x_ij, r, inv_r, fw, coef, w_i, u_star)
+
+    @ti.func
+    def pair_result(self, si, sj, x_ij, r, inv_r, fw, coef, w_i, u_star):
+        """(dv_i, du_i) from the pair's 2 m_j p*/(rho_i rho_j) and u*, with grad_i W_ij = fw x_ij (the hook a
+        variant overrides to change the gradient)."""
         return -coef * fw * x_ij, coef * fw * (w_i + u_star * r)
+
+
+@ti.data_oriented
+class RiemannMUSCLCorrected(RiemannMUSCL):
+    """`riemann-muscl-cg`: `riemann-muscl` with corrected kernel gradients in the momentum and energy equations
+    (docs/second_order.md S6): grad_i W_ij becomes G_ij = g + Phi ((C_i + C_j)/2 g - g), g = F x_ij, where C
+    is the inverse of the gradient pass's renormalisation matrix M (S1; the identity where M could not be
+    inverted) and Phi = max(0, 1 - 10 (|p_i - p_j| / (p_i + p_j) + |rho_i - rho_j| / (rho_i + rho_j))), a
+    continuous jump indicator (1 in smooth flow, 0 across a jump of 10 % or more). (C_i + C_j)/2 is
+    symmetric in i and j, so G_ji = -G_ij: momentum and total energy stay conserved to round-off. In smooth flow G removes most of the zeroth-order error of the SPH
+    pressure-gradient sum that caps riemann-muscl's order on the Gresho vortex; at jumps (Phi -> 0) it is the
+    plain kernel gradient. In 1D it is less accurate than riemann-muscl (MG83 L1(rho) 0.0018 against
+    0.0010): a variant for smooth multi-dimensional flow, not the default."""
+    name = "riemann-muscl-cg"
+
+    def pair_fields(self):
+        d = dict(super().pair_fields())
+        d["renorm"] = ti.types.matrix(self.dim, self.dim, float)  # C = M^-1 of the gradient pass (S1)
+        return d
+
+    @ti.func
+    def pair_result(self, si, sj, x_ij, r, inv_r, fw, coef, w_i, u_star):
+        g0 = fw * x_ij
+        # smooth = 1 - 10 (|dp| / (p_i + p_j) + |drho| / (rho_i + rho_j)), floored at 0, with one division: a
+        # continuous function of the pair's states (a limiter's sign test would flip with round-off where the
+        # slopes vanish, and break the mirror symmetry of walled runs)
+        ps, rs = si.p + sj.p, si.rho + sj.rho
+        jump = (ti.abs(si.p - sj.p) * rs + ti.abs(si.rho - sj.rho) * ps) / (ps * rs)
+        smooth = ti.max(1.0 - 10.0 * jump, 0.0)
+        gw = g0 + smooth * ((0.5 * (si.renorm + sj.renorm)) @ g0 - g0)
+        # dv_i, and du_i = coef (v_i - u* e_ij).G_ij with e_ij = -x_ij / r
+        return -coef * gw, coef * (si.v.dot(gw) + u_star * x_ij.dot(gw) * inv_r)
