@@ -10,7 +10,8 @@ with the van Leer limiter Phi = max(0, min(1, 4 A / (1 + A)^2)), A = s_i / s_j, 
 4 s_i s_j / (s_i + s_j)^2 when the slopes agree in sign and 0 otherwise (it never exceeds 1). Phi is symmetric
 in i and j, and the values are clipped into the pair's range (or each into its own half of it, so that they
 cannot cross: `ordered_midpoint_states`), a symmetric bound, so a step between two particles never
-overshoots either state: swapping i and j swaps q^R and q^L exactly, which keeps the pair terms antisymmetric and momentum and energy conserved to round-off.
+overshoots either state: swapping i and j swaps q^R and q^L exactly, which keeps the pair terms
+antisymmetric and momentum and energy conserved to round-off.
 """
 import taichi as ti
 

@@ -10,7 +10,9 @@ CMES 143, 1713, who uses limited reconstruction in the dissipative terms of a Ro
   Monaghan's phi of p*_b (eq. 16); it is O(h^2) in smooth flow, so p*_b vanishes at second order, and the
   limiter restores the first-order p*_b at shocks;
 - pressure p and density rho: p^R - p^L replaces p_i - p_j in u* (physics.md §4), and Z = sqrt(gamma p rho)
-  of the reconstructed states replaces rho c in p*_a, p*_b and u*;
+  of the reconstructed states replaces rho c in p*_a, p*_b and u*; the pressures are reconstructed so that
+  they never cross (reconstruction.ordered_midpoint_states: a reversed jump in u* cooled a cold particle
+  below u = 0 ahead of the Noh shock), the velocity and the density with the pair-range clip;
 - p*_a keeps the particles' own pressures (reconstructing them there overshoots at rarefaction heads, S5).
 The limiter is multiplied by MAGMA2's close-pair switch (S2), so pairs closer than the local mean spacing get
 the full first-order dissipation. Every reconstructed quantity is a symmetric function of the pair (swapping
@@ -77,13 +79,13 @@ class RiemannMUSCL(Riemann):
 @ti.data_oriented
 class RiemannMUSCLCorrected(RiemannMUSCL):
     """`riemann-muscl-cg`: `riemann-muscl` with corrected kernel gradients in the momentum and energy equations
-    (docs/second_order.md S6): grad_i W_ij becomes G_ij = g + Phi ((C_i + C_j)/2 g - g), g = F x_ij, where C
+    (docs/second_order.md S7): grad_i W_ij becomes G_ij = g + Phi ((C_i + C_j)/2 g - g), g = F x_ij, where C
     is the inverse of the gradient pass's renormalisation matrix M (S1; the identity where M could not be
     inverted) and Phi = max(0, 1 - 10 (|p_i - p_j| / (p_i + p_j) + |rho_i - rho_j| / (rho_i + rho_j))), a
     continuous jump indicator (1 in smooth flow, 0 across a jump of 10 % or more). (C_i + C_j)/2 is
-    symmetric in i and j, so G_ji = -G_ij: momentum and total energy stay conserved to round-off. In smooth flow G removes most of the zeroth-order error of the SPH
-    pressure-gradient sum that caps riemann-muscl's order on the Gresho vortex; at jumps (Phi -> 0) it is the
-    plain kernel gradient. In 1D it is less accurate than riemann-muscl (MG83 L1(rho) 0.0018 against
+    symmetric in i and j, so G_ji = -G_ij: momentum and total energy stay conserved to round-off. In smooth
+    flow G removes most of the zeroth-order error of the SPH pressure-gradient sum that caps riemann-muscl's
+    order on the Gresho vortex; at jumps (Phi -> 0) it is the plain kernel gradient. In 1D it is less accurate than riemann-muscl (MG83 L1(rho) 0.0018 against
     0.0010): a variant for smooth multi-dimensional flow, not the default."""
     name = "riemann-muscl-cg"
 
