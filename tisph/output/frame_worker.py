@@ -33,8 +33,6 @@ AHEAD = 2            # frames queued ahead of the worker at most; then the simul
 STATE_KEYS = ("t", "x", "m", "rho", "h", "p")   # what a frame reads of the state
 STOP_WAIT_S = 120    # how long the end of a command waits for the worker to finish its frames and close its MP4s
 TICK_S = 0.25        # polling period while waiting for the worker (checks that it is alive)
-NICE = 19            # the worker's niceness: it draws on the cores the time steps leave idle, and never preempts
-                     # a thread of the run's Taichi pool (a preempted one stalls every parallel kernel launch)
 
 
 class FrameWorker:
@@ -301,8 +299,6 @@ def _next(cmd, parent):
 def _serve(cmd, res, abort, parent):
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, _terminate)
-    with contextlib.suppress(OSError):
-        os.nice(NICE)
     with contextlib.suppress(OSError):
         os.dup2(2, 1)  # stdout carries only the run's results: whatever the worker prints goes to stderr
     sinks, shared = {}, {}
