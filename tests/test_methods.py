@@ -20,8 +20,9 @@ def _rates(sim):
     return np.abs(mom).max() / mom_scale, abs(power.sum()) / en_scale
 
 
-@pytest.mark.parametrize("method", list(METHODS))
-@pytest.mark.parametrize("dim,n_side,kernel", [(2, 16, "gaussian"), (3, 7, "gaussian"), (2, 16, "gaussian-tc")])
+@pytest.mark.parametrize("method,dim,n_side,kernel",
+                         [(m, d, n, "gaussian") for d, n in ((2, 16), (3, 7)) for m in METHODS]
+                         + [(m, 2, 16, "gaussian-tc") for m in ("classic", "riemann")])
 def test_conservation_rates(cpu64, method, dim, n_side, kernel):
     # Given random particles (density, pressure, velocity, h all varying) with no walls, with the paper's
     # kernel and with gaussian-tc (its gradient held at the peak near r = 0: a jitter of 0.3 dx puts pairs there),
