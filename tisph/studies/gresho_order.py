@@ -18,12 +18,13 @@ results.md (the table, also printed).
 """
 import argparse
 import json
-import subprocess
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
+
+from . import isolated
 
 OUT = Path("runs/gresho")
 DEFAULT_N = (32, 64, 128, 256)
@@ -73,22 +74,12 @@ def worker(task_json):
     except Exception as exc:  # a broken run must not lose the sweep: reported with its message
         row = dict(method=task["method"], n=task["n"], status="error", failure=f"{type(exc).__name__}: {exc}")
     row.update(backend=info["arch"], fp=info["fp"])
-    print(TAG + json.dumps(row, default=float), flush=True)
+    isolated.emit(TAG, row)
 
 
 def launch(task, timeout):
     """Run one task in a fresh interpreter; returns its row (an 'error' row if it died or timed out)."""
-    cmd = [sys.executable, "-m", "tisph.studies.gresho_order", "--worker", json.dumps(task)]
-    base = dict(method=task["method"], n=task["n"], status="error")
-    try:
-        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
-    except subprocess.TimeoutExpired:
-        return dict(base, failure=f"timed out after {timeout:g} s")
-    for line in reversed(proc.stdout.splitlines()):
-        if line.startswith(TAG):
-            return json.loads(line[len(TAG):])
-    tail = (proc.stderr.strip().splitlines() or ["no output"])[-1]
-    return dict(base, failure=f"worker exited {proc.returncode}: {tail}")
+    return isolated.launch("tisph.studies.gresho_order", TAG, task, timeout)
 
 
 # ---------------------------------------------------------------- orders and the table

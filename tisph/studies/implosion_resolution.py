@@ -21,12 +21,13 @@ runs/implosion_resolution): results.json, results.md (also printed), resolution.
 """
 import argparse
 import json
-import subprocess
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
+
+from . import isolated
 
 OUT = Path("runs/implosion_resolution")
 DEFAULT_N = (81, 161, 321)
@@ -102,21 +103,12 @@ def worker(task_json):
     except Exception as exc:  # a broken run must not lose the sweep: reported with its message
         row = dict(method=task["method"], n=task["n"], status="error", failure=f"{type(exc).__name__}: {exc}")
     row.update(backend=info["arch"], fp=info["fp"])
-    print(TAG + json.dumps(row, default=float), flush=True)
+    isolated.emit(TAG, row)
 
 
 def launch(task, timeout):
-    cmd = [sys.executable, "-m", "tisph.studies.implosion_resolution", "--worker", json.dumps(task)]
-    base = dict(method=task["method"], n=task["n"], status="error")
-    try:
-        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
-    except subprocess.TimeoutExpired:
-        return dict(base, failure=f"timed out after {timeout:g} s")
-    for line in reversed(proc.stdout.splitlines()):
-        if line.startswith(TAG):
-            return json.loads(line[len(TAG):])
-    tail = (proc.stderr.strip().splitlines() or ["no output"])[-1]
-    return dict(base, failure=f"worker exited {proc.returncode}: {tail}")
+    """Run one task in a fresh interpreter; returns its row (an 'error' row if it died or timed out)."""
+    return isolated.launch("tisph.studies.implosion_resolution", TAG, task, timeout)
 
 
 # ---------------------------------------------------------------- self-convergence and the table
