@@ -2,6 +2,10 @@
 
     python benchmarks/step_cost.py 315 riemann riemann-muscl     # implosion quarter box, n = 315 (~1e5)
     python benchmarks/step_cost.py 201 riemann@gaussian riemann@gaussian-tc   # method@kernel
+    python benchmarks/step_cost.py --fast-math off 81 riemann+float riemann+exact  # method+sums (core/sums.py)
+
+fast-math is one setting per process (tisph's default unless --fast-math on|off): compare float sums with
+fast-math (the default elsewhere) against exact sums without it (the implosion's default) in two runs.
 
 After 3 warm-up steps, the minimum over 3 blocks of 5 steps, the methods alternating; the first is the base.
 """
@@ -14,13 +18,19 @@ from tisph.scene import SCENES_DIR, load_scene
 
 
 def main(argv):
+    fast_math = None
+    if argv[:1] == ["--fast-math"]:
+        fast_math, argv = {"on": True, "off": False}[argv[1]], argv[2:]
     n, methods = int(argv[0]), argv[1:] or ["riemann", "riemann-muscl"]
-    backend.init("cpu", "f64")
+    info = backend.init("cpu", "f64", fast_math=fast_math)
+    print(f"fast_math={info['fast_math']}")
     sc = load_scene(SCENES_DIR / "implosion.py")
     sims = {}
     for m in methods:
-        method, _, kernel = m.partition("@")
-        cfg = sc.resolve([("n", n), ("t_end", 1.0)] + ([("kernel", kernel)] if kernel else []))
+        m_k, _, sums = m.partition("+")
+        method, _, kernel = m_k.partition("@")
+        cfg = sc.resolve([("n", n), ("t_end", 1.0)] + ([("kernel", kernel)] if kernel else [])
+                         + ([("sums", sums)] if sums else []))
         sims[m] = Simulation(cfg, sc.initial_state(cfg), method=method)
     for s in sims.values():
         for _ in range(3):

@@ -23,16 +23,39 @@ def make(n, method="riemann", **opts):
 
 @pytest.mark.parametrize("method", ["classic", "riemann"])
 def test_symmetry_about_the_diagonal(cpu64, method):
-    # Given the quarter box on a lattice symmetric under x <-> y, When it runs 200 steps (past the shock's
-    # reflection at the corner, t ~ 0.1 at n = 41),
+    # Given the quarter box on a lattice symmetric under x <-> y, with the scene's exact (order-independent)
+    # sums, in this module's runtime (fast-math on, so a*a + b*b may be contracted to an fma, not symmetric),
+    # When it runs 200 steps (past the shock's reflection at the corner, t ~ 0.1 at n = 41),
     cfg, sim = make(41, method)
+    assert cfg.sums == "exact"
     while sim.steps < 200:
         sim.step(sim.dt)
-    # Then p and rho stay mirror-symmetric to 1e-12 of their maximum: the pair loop sums in a different
-    # order for a particle and its mirror, so only round-off (1e-16 per step, slowly amplified) separates them
+    # Then p and rho stay mirror-symmetric to 1e-12 of their maximum (only the contractions' round-off
+    # separates a particle from its mirror; the bitwise case is test_symmetry_is_bitwise_with_ieee_arithmetic)
     err = SCENE.hook("symmetry_error")(sim.state())
     print(f"{method}: symmetry error after {sim.steps} steps (t = {sim.t:.3f}): {err:.2e}")
     assert err <= 1e-12
+
+
+def test_symmetry_is_bitwise_with_ieee_arithmetic(tmp_path):
+    # Given the CLI's implosion at n = 41 (exact sums, and the CLI starts Taichi with fast-math off for them),
+    # every method that conserves (classic, riemann, riemann-muscl), to t = 0.3: past the shock's reflection
+    # at the corner and into the contact's instability, where float sums let round-off grow to 1e-13
+    out = tmp_path / "out"
+    proc = subprocess.run([sys.executable, "-m", "tisph", f"{SCENES}/implosion.py", "--n", "41", "--t-end", "0.3",
+                           "--frames", "3", "--renderer", "none", "--quiet", "--methods", "classic", "riemann",
+                           "riemann-muscl", "--out", str(out)], capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    # Then every output's mirror-symmetry error is exactly 0: each particle's p and rho equal its mirror's bit
+    # for bit (integer sums do not depend on the neighbours' order; IEEE products and sums commute)
+    sym = SCENE.hook("symmetry_error")
+    for method in ("classic", "riemann", "riemann-muscl"):
+        snaps = sorted((out / method).glob("snapshot_*.npz"))
+        assert len(snaps) == 3, snaps
+        for path in snaps:
+            with np.load(path) as d:  # the scene-ordered fields: ident = scene index
+                state = dict(x=d["out_x"], p=d["out_p"], rho=d["out_rho"], ident=np.arange(len(d["out_m"])))
+            assert sym(state) == 0.0, (method, path.name, sym(state))
 
 
 @pytest.mark.parametrize("geometry,n", [("quarter", 401), ("full", 41)])

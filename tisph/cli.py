@@ -200,7 +200,8 @@ def _run(args, scene, cfg, methods, snapshot, renderer_name, past, off, out_dir,
     from . import backend
     from .output.run import run_method
     from .reports import run_reports
-    info = backend.init(args.arch, args.fp, threads=args.threads, quiet=args.quiet)
+    from .core.sums import fast_math_for
+    info = backend.init(args.arch, args.fp, threads=args.threads, quiet=args.quiet, fast_math=fast_math_for(cfg.sums))
     if worker is not None:
         worker.configure(info["fp"], info["fast_math"])
     if not args.quiet:

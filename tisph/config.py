@@ -12,6 +12,8 @@ import numpy as np
 
 from .errors import ConfigError
 
+SUMS = ("float", "exact")  # neighbour sums (tisph/core/sums.py): plain float, or order-independent fixed point
+
 
 @dataclass(frozen=True)
 class SimConfig:
@@ -24,6 +26,7 @@ class SimConfig:
     methods: tuple = ("classic", "riemann")  # the methods the CLI runs side by side by default
     kernel: str = "gaussian"             # one name from tisph.kernels.KERNELS
     h_mode: str = "constant"             # "constant" (h from the scene) or "adaptive" (physics.md §1)
+    sums: str = "float"                  # neighbour sums: "float" or "exact" (order-independent, core/sums.py)
     eta_h: float = 1.3                   # adaptive h: h_i = eta_h (m_i / rho_i)^(1/dim)
     alpha: float = 1.0                   # Monaghan viscosity alpha (classic, physics.md §3)
     beta: float = 1.0                    # Monaghan viscosity beta (classic, physics.md §3)
@@ -52,7 +55,7 @@ class SimConfig:
             raise ConfigError(f"walls must hold true/false per axis, not {self.walls!r}")
         if any(h <= l for l, h in zip(self.box_lo, self.box_hi)):
             raise ConfigError(f"empty box {self.box_lo}..{self.box_hi}")
-        for name in ("method", "kernel", "h_mode"):
+        for name in ("method", "kernel", "h_mode", "sums"):
             if not isinstance(getattr(self, name), str):
                 raise ConfigError(f"{name} must be a name, not {getattr(self, name)!r}")
         if not isinstance(self.methods, (tuple, list)) or not self.methods or \
@@ -62,6 +65,8 @@ class SimConfig:
             raise ConfigError(f"methods lists a method twice: {','.join(self.methods)}")
         if self.h_mode not in ("constant", "adaptive"):
             raise ConfigError(f"h_mode must be 'constant' or 'adaptive', not {self.h_mode!r}")
+        if self.sums not in SUMS:
+            raise ConfigError(f"sums must be one of {', '.join(SUMS)}, not {self.sums!r}")
         _number(self, "gamma", lo=1.0, lo_open=True)
         _number(self, "eta_h", lo=0.0, lo_open=True)
         _number(self, "alpha", lo=0.0)

@@ -17,15 +17,17 @@ Gather only (docs/design.md rule 8): no atomics on floats, bitwise deterministic
 """
 import taichi as ti
 
+from .sums import PairSums
+
 
 @ti.data_oriented
 class GradientPass:
-    def __init__(self, *, dim, kernel, grid):
+    def __init__(self, *, dim, kernel, grid, exact_sums=False):
         self.dim, self.kernel, self.grid = dim, kernel, grid
         vec = ti.types.vector(dim, float)
         mat = ti.types.matrix(dim, dim, float)
         self.view = ti.types.struct(x=vec, v=vec, rho=float, p=float, h=float)
-        self.acc = ti.types.struct(m=mat, gv=mat, gp=vec, gr=vec)
+        self.sums = PairSums(exact_sums, dict(m=(dim, dim), gv=(dim, dim), gp=(dim,), gr=(dim,)))
 
     @ti.func
     def _hook(self, si: ti.template(), src: ti.template(), j, acc: ti.template()):
@@ -33,33 +35,37 @@ class GradientPass:
         fw = self.kernel.f(x_ij.dot(x_ij), 0.5 * (si.h + src.h[j]))  # 0 beyond the support and for j = i
         vf = src.m[j] / src.rho[j] * fw
         wx = vf * x_ij
-        acc.m -= wx.outer_product(x_ij)
-        acc.gv += (src.v[j] - si.v).outer_product(wx)
-        acc.gp += (src.p[j] - si.p) * wx
-        acc.gr += (src.rho[j] - si.rho) * wx
+        self.sums.add(acc, "m", -wx.outer_product(x_ij))
+        self.sums.add(acc, "gv", (src.v[j] - si.v).outer_product(wx))
+        self.sums.add(acc, "gp", (src.p[j] - si.p) * wx)
+        self.sums.add(acc, "gr", (src.rho[j] - si.rho) * wx)
 
     @ti.kernel
     def run(self, reals: ti.template(), ghosts: ti.template()) -> ti.i32:
         """Fill reals.grad_v, grad_p, grad_rho and inv_spacing; returns the number of plain-gradient fallbacks."""
         fallbacks = 0
+        self.sums.reset()
         for i in range(reals.n):
             si = self.view(x=reals.x[i], v=reals.v[i], rho=reals.rho[i], p=reals.p[i], h=reals.h[i])
-            acc = self.acc(m=ti.Matrix.zero(float, self.dim, self.dim), gv=ti.Matrix.zero(float, self.dim, self.dim),
-                           gp=ti.Vector.zero(float, self.dim), gr=ti.Vector.zero(float, self.dim))
+            acc = self.sums.zero()
             self.grid.for_each_neighbour(si.x, reals, ghosts, self._hook, si, acc)
-            tr = acc.m.trace() / self.dim
-            det = acc.m.determinant()
+            m = self.sums.value(acc, "m")
+            gv = self.sums.value(acc, "gv")
+            gp = self.sums.value(acc, "gp")
+            gr = self.sums.value(acc, "gr")
+            tr = m.trace() / self.dim
+            det = m.determinant()
             if det > 1e-3 * tr ** self.dim and tr > 0.0:
-                inv = acc.m.inverse()
-                reals.grad_p[i] = inv @ acc.gp
-                reals.grad_rho[i] = inv @ acc.gr
-                reals.grad_v[i] = acc.gv @ inv
+                inv = m.inverse()
+                reals.grad_p[i] = inv @ gp
+                reals.grad_rho[i] = inv @ gr
+                reals.grad_v[i] = gv @ inv
                 if ti.static(hasattr(reals, "renorm")):
                     reals.renorm[i] = inv
             else:  # the plain SPH gradients
-                reals.grad_p[i] = acc.gp
-                reals.grad_rho[i] = acc.gr
-                reals.grad_v[i] = acc.gv
+                reals.grad_p[i] = gp
+                reals.grad_rho[i] = gr
+                reals.grad_v[i] = gv
                 if ti.static(hasattr(reals, "renorm")):
                     reals.renorm[i] = ti.Matrix.identity(float, self.dim)
                 fallbacks += 1

@@ -11,8 +11,6 @@ A pair loop calls `for_each_neighbour(xi, reals, ghosts, hook, si, acc)`: for ea
 ((2 reach + 1)^(dim-1) rows, each a contiguous index range of 2 reach + 1 cells) it calls `hook(si, src, j, acc)` for every candidate j of
 both sets; `hook` does the distance test (branch-free) and accumulates into `acc`.
 """
-import itertools
-
 import numpy as np
 import taichi as ti
 
@@ -40,8 +38,6 @@ class CellGrid:
         self.gstart = ti.field(ti.i32, shape=self.max_cells + 1)  # ghosts of cell c
         self.cell = ti.field(ti.i32, shape=n_real)    # cell of each real particle
         self.order = ti.field(ti.i32, shape=n_real)   # order[k] = particle that goes to slot k
-        # rows of neighbouring cells: offsets along axes 1..dim-1 (axis 0 is the contiguous range)
-        self.row_offsets = list(itertools.product(range(-self.reach, self.reach + 1), repeat=dim - 1))
         self.width = None
         self.cells_in_use = None
 
@@ -133,15 +129,23 @@ class CellGrid:
     @ti.func
     def for_each_neighbour(self, xi, reals: ti.template(), ghosts: ti.template(), hook: ti.template(),
                            si: ti.template(), acc: ti.template()):
+        """hook(si, src, j, acc) for every real and ghost j in the (2 reach + 1)^dim cells around xi, row by row
+        (a row: 2 reach + 1 cells along axis 0, one contiguous index range; from row to row the last axis
+        varies fastest). The rows are a run-time loop, so each hook is compiled twice (reals, ghosts), not twice
+        per row (unrolled, 3D's 25 rows made 50 inlined copies of the force pass: COMPILE_NOTE)."""
         c = self.cell_coords(xi)
         n = self.ncell[None]
         x0 = ti.max(c[0] - self.reach, 0)
         x1 = ti.min(c[0] + self.reach, n[0] - 1)
-        for off in ti.static(self.row_offsets):
+        side = ti.static(2 * self.reach + 1)
+        for r in range(ti.static(side ** (self.dim - 1))):
             inside = True
             row = ti.Vector.zero(ti.i32, self.dim)
-            for d in ti.static(range(1, self.dim)):
-                row[d] = c[d] + off[d - 1]
+            rem = r
+            for e in ti.static(range(self.dim - 1)):
+                d = ti.static(self.dim - 1 - e)  # the last axis varies fastest
+                row[d] = c[d] + rem % side - self.reach
+                rem = rem // side
                 if row[d] < 0 or row[d] >= n[d]:
                     inside = False
             if inside:

@@ -8,18 +8,21 @@ method: the method contributes only its `force_pair` hook.
 import taichi as ti
 
 from ..backend import float_bits_int
+from .sums import PairSums
 
 
 @ti.data_oriented
 class Passes:
-    def __init__(self, *, dim, kernel, eos, method, grid, adaptive_h=False, eta_h=1.3):
+    def __init__(self, *, dim, kernel, eos, method, grid, adaptive_h=False, eta_h=1.3, exact_sums=False):
         self.dim, self.kernel, self.eos, self.method, self.grid = dim, kernel, eos, method, grid
         self.adaptive_h, self.eta_h = bool(adaptive_h), float(eta_h)
         vec = ti.types.vector(dim, float)
         self.extra = dict(method.pair_fields())  # per-particle fields the method's pair hook reads
         self.view = ti.types.struct(x=vec, v=vec, m=float, rho=float, p=float, c=float, h=float, **self.extra)
         self.bits = float_bits_int()
-        self.force_acc = ti.types.struct(a=vec, du=float, vsig=self.bits)
+        # the neighbour sums (core/sums.py: float, or order-independent fixed point for exact_sums)
+        self.rho_sum = PairSums(exact_sums, dict(rho=()))
+        self.force_sum = PairSums(exact_sums, dict(a=(dim,), du=()), extra=dict(vsig=self.bits))
 
     @ti.func
     def load(self, s: ti.template(), j):
@@ -32,16 +35,18 @@ class Passes:
     @ti.func
     def _density_hook(self, si: ti.template(), src: ti.template(), j, acc: ti.template()):
         d = si.x - src.x[j]
-        acc += src.m[j] * self.kernel.w(d.dot(d), 0.5 * (si.h + src.h[j]))
+        self.rho_sum.add(acc, "rho", src.m[j] * self.kernel.w(d.dot(d), 0.5 * (si.h + src.h[j])))
 
     @ti.kernel
     def density(self, reals: ti.template(), ghosts: ti.template()):
         """rho_i = sum_j m_j W(x_ij, hbar_ij) over all neighbours, i itself and wall ghosts included (eq. 1);
         then p_i (eq. 19) and c_i from the current u_i."""
+        self.rho_sum.reset()
         for i in range(reals.n):
             si = self.view(x=reals.x[i], h=reals.h[i])
-            rho = 0.0
-            self.grid.for_each_neighbour(si.x, reals, ghosts, self._density_hook, si, rho)
+            acc = self.rho_sum.zero()
+            self.grid.for_each_neighbour(si.x, reals, ghosts, self._density_hook, si, acc)
+            rho = self.rho_sum.value(acc, "rho")
             p = self.eos.pressure(rho, reals.u[i])
             reals.rho[i] = rho
             reals.p[i] = p
@@ -74,8 +79,8 @@ class Passes:
         fw = self.kernel.f_inv_r(r2, inv_r, hbar)  # grad_i W_ij = fw x_ij; exactly 0 beyond the support
         inside = (r2 > 0.0) & (fw != 0.0)  # neighbours j != i inside the support
         dv, du = self.method.force_pair(si, sj, x_ij, r2, inv_r, hbar, fw)
-        acc.a += dv
-        acc.du += du
+        self.force_sum.add(acc, "a", dv)
+        self.force_sum.add(acc, "du", du)
         # signal velocity (Monaghan 1997; physics.md §9): v_sig = c_i + c_j - 3 min(0, v_ij.x_ij/r), over neighbours
         # j != i inside the support. Max as an integer max of the (non-negative) IEEE bit pattern, which
         # vectorises where a float max reduction does not (docs/performance.md §2).
@@ -87,12 +92,13 @@ class Passes:
     @ti.kernel
     def force(self, reals: ti.template(), ghosts: ti.template()):
         """dv_i/dt, du_i/dt from the method's pair hook, and max_j v_sig,ij for the time step."""
+        self.force_sum.reset()
         for i in range(reals.n):
             si = self.load(reals, i)
-            acc = self.force_acc(a=ti.Vector.zero(float, self.dim), du=0.0, vsig=0)
+            acc = self.force_sum.zero()
             self.grid.for_each_neighbour(si.x, reals, ghosts, self._force_hook, si, acc)
-            reals.a[i] = acc.a
-            reals.du[i] = acc.du
+            reals.a[i] = self.force_sum.value(acc, "a")
+            reals.du[i] = self.force_sum.value(acc, "du")
             reals.vsig[i] = ti.bit_cast(acc.vsig, float)
 
     # ------------------------------------------------------------------ statistics

@@ -46,8 +46,10 @@ class Simulation:
         self.grid = CellGrid(self.box, self.n, min(need, 4 * self.n + 4096))
         self.walls = MirrorWalls(self.box)
         self.passes = Passes(dim=cfg.dim, kernel=self.kernel, eos=self.eos, method=self.method,
-                             grid=self.grid, adaptive_h=self.adaptive, eta_h=cfg.eta_h)
-        self.gradients = (GradientPass(dim=cfg.dim, kernel=self.kernel, grid=self.grid)
+                             grid=self.grid, adaptive_h=self.adaptive, eta_h=cfg.eta_h,
+                             exact_sums=cfg.sums == "exact")
+        self.gradients = (GradientPass(dim=cfg.dim, kernel=self.kernel, grid=self.grid,
+                                       exact_sums=cfg.sums == "exact")
                           if self.method.needs_gradients else None)
         self.gradient_fallbacks = 0  # particles that used the plain SPH gradient (core/gradients.py), summed
         self.integrator = Leapfrog()
@@ -78,12 +80,21 @@ class Simulation:
 
     def _evaluate(self):
         """Density + EOS, ghost state, [gradients,] force pass, for the current positions and predicted v, u."""
-        self.passes.density(self.reals, self.ghosts)
+        self._summed(self.passes.density, self.passes.rho_sum)
         self.walls.fill_state(self.reals, self.ghosts, self.n_ghosts)
         if self.gradients is not None:
-            self.gradient_fallbacks += self.gradients.run(self.reals, self.ghosts)
+            self.gradient_fallbacks += self._summed(self.gradients.run, self.gradients.sums)
             self.walls.fill_gradients(self.reals, self.ghosts, self.n_ghosts)
-        self.passes.force(self.reals, self.ghosts)
+        self._summed(self.passes.force, self.passes.force_sum)
+
+    def _summed(self, run, sums):
+        """One pass; with exact sums re-run (at most twice) while its units do not fit its terms (core/sums.py)."""
+        out = run(self.reals, self.ghosts)
+        for _ in range(2):
+            if not sums.settle():
+                break
+            out = run(self.reals, self.ghosts)
+        return out
 
     def _after_forces(self):
         # adaptive h (physics.md §1): updated once per step from the latest summation density, used from the
@@ -164,7 +175,16 @@ class Simulation:
         """Everything needed to restart bitwise: the evolved fields in memory order, t, step and dt."""
         d = self.reals.to_numpy(("x", "v", "m", "u", "h", "a", "du", "ident", "rho"))
         d.update(t=self.t, step=self.steps, dt=self.dt, h_max=self.h_max, method=self.method_name)
+        for key, sums in self._sums().items():  # exact sums: their units are state (core/sums.py)
+            if sums.units is not None:
+                d[key] = sums.units
         return d
+
+    def _sums(self):
+        out = dict(units_rho=self.passes.rho_sum, units_force=self.passes.force_sum)
+        if self.gradients is not None:
+            out["units_grad"] = self.gradients.sums
+        return out
 
     def restore(self, snap):
         self.reals.load(x=snap["x"], v=snap["v"], m=snap["m"], u=snap["u"], h=snap["h"], ident=snap["ident"],
@@ -174,6 +194,9 @@ class Simulation:
         self.reals.rho.from_numpy(np.asarray(snap["rho"], dtype=np_float()).reshape(self.n))
         self.t, self.steps = float(snap["t"]), int(snap["step"])
         self.dt, self.h_max = float(snap["dt"]), float(snap["h_max"])
+        for key, sums in self._sums().items():
+            if key in snap:
+                sums.restore_units(snap[key])
 
     def closest_pair(self):
         """The smallest distance between two real particles now (within the support; inf if no pair)."""

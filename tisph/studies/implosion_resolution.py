@@ -95,8 +95,11 @@ def run_one(method, n, t_end, every, fields_path, sets=()):
 
 def worker(task_json):
     from .. import backend
+    from ..core.sums import fast_math_for
+    from ..scene import SCENES_DIR, load_scene
     task = json.loads(task_json)
-    info = backend.init(task["arch"], task["fp"], threads=task.get("threads"))
+    sums = load_scene(SCENES_DIR / "implosion.py").resolve([tuple(s) for s in task.get("sets", ())]).sums
+    info = backend.init(task["arch"], task["fp"], threads=task.get("threads"), fast_math=fast_math_for(sums))
     try:
         row = run_one(task["method"], task["n"], task["t_end"], task["every"], task["fields"],
                       [tuple(s) for s in task.get("sets", ())])
