@@ -1,4 +1,5 @@
-"""Shared fixtures: every test module runs on ti.cpu, f64, fast_math off (docs/design.md §3.4). Helpers that
+"""Shared fixtures: every test module runs on ti.cpu, f64, with tisph's default fast-math (on; the bitwise-symmetry
+test runs the CLI, which turns it off for exact sums: docs/symmetry.md). Helpers that
 tests import (random_box_state) are in tests/support.py."""
 import pytest
 
