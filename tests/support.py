@@ -24,3 +24,30 @@ def random_box_state(dim, n_side, *, seed=0, jitter=0.3, v_scale=0.5, walls=Fals
     state = InitialState(x=x, v=rng.uniform(-v_scale, v_scale, (n, dim)), m=m, rho=rho,
                          p=rng.uniform(0.5, 2.0, n), h=h)
     return cfg, state
+
+
+def interrupt_after(cmd, marker, send, *, attempts=2, **popen):
+    """Start `cmd`, wait until the file `marker` exists, then `send(proc)` (a SIGINT). Returns (proc, stderr,
+    alive): `alive` says the process was still running when the signal went out. A run that had already ended
+    by then did not test the interrupt (on a loaded machine the poll can miss the window), so it is tried
+    again, up to `attempts` times; a signal that a running process ignores is a failure of the caller's
+    assertions, never retried."""
+    import subprocess
+    import time
+    for _ in range(attempts):
+        if marker.parent.exists():
+            for old in marker.parent.parent.rglob("*"):
+                if old.is_file():
+                    old.unlink()
+        proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **popen)
+        deadline = time.monotonic() + 240
+        while not marker.exists() and proc.poll() is None:
+            assert time.monotonic() < deadline, f"no {marker.name} within 240 s"
+            time.sleep(0.02)
+        alive = proc.poll() is None
+        if alive:
+            send(proc)
+        _, err = proc.communicate(timeout=120)
+        if alive:
+            return proc, err, alive
+    return proc, err, alive

@@ -19,6 +19,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from support import interrupt_after
+
 from tisph.cli import build_parser, main
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -444,16 +446,11 @@ def test_dying_ffmpeg_keeps_what_decodes_and_the_run_goes_on(tmp_path):
 
 def test_ctrl_c_exits_130_and_keeps_outputs(tmp_path):
     out = tmp_path / "out"
-    proc = subprocess.Popen([sys.executable, "-m", "tisph", IMPLOSION, "--method", "riemann", "--n", "11",
-                             "--t-end", "0.5", "--frames", "50", "--set", "res=32", "stills=", "--quiet",
-                             "--out", str(out)], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True)
-    deadline = time.monotonic() + 240
-    while not (out / "riemann" / "snapshot_0001.npz").exists() and proc.poll() is None:
-        assert time.monotonic() < deadline, "no snapshot within 240 s"
-        time.sleep(0.05)
-    proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=120)
+    proc, err, alive = interrupt_after(
+        [sys.executable, "-m", "tisph", IMPLOSION, "--method", "riemann", "--n", "11", "--t-end", "0.5",
+         "--frames", "50", "--set", "res=32", "stills=", "--quiet", "--out", str(out)],
+        out / "riemann" / "snapshot_0001.npz", lambda p: p.send_signal(signal.SIGINT), cwd=ROOT)
+    assert alive, "the run ended before the interrupt could be sent, twice"
     one_line(proc.returncode, err, 130, "interrupted", "kept")
     found = intact(out)
     assert found["npz"] >= 2 and found["mp4"] == 2

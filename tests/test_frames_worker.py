@@ -15,6 +15,8 @@ import pytest
 from tisph.cli import main
 from tisph.output.video import probe
 
+from support import interrupt_after
+
 ROOT = Path(__file__).resolve().parent.parent
 IMPLOSION = str(ROOT / "scenes" / "implosion.py")
 # two methods, so that the worker's second method (its interpolator kept from the first) is compared too
@@ -195,16 +197,12 @@ def test_a_worker_that_cannot_start_leaves_the_frames_to_this_process(cpu64, tin
 def test_ctrl_c_in_a_terminal_closes_the_workers_mp4s(tmp_path):
     # Given a run in its own process group (a terminal), When Ctrl-C reaches the whole group (the worker too)
     out = tmp_path / "out"
-    proc = subprocess.Popen([sys.executable, "-m", "tisph", IMPLOSION, "--method", "riemann", "--n", "11",
-                             "--t-end", "0.5", "--frames", "50", "--set", "res=32", "stills=", "--quiet",
-                             "--out", str(out)], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, start_new_session=True)
-    deadline = time.monotonic() + 240
-    while not (out / "riemann" / "snapshot_0002.npz").exists() and proc.poll() is None:
-        assert time.monotonic() < deadline, "no snapshot within 240 s"
-        time.sleep(0.05)
-    os.killpg(proc.pid, signal.SIGINT)
-    _, err = proc.communicate(timeout=120)
+    proc, err, alive = interrupt_after(
+        [sys.executable, "-m", "tisph", IMPLOSION, "--method", "riemann", "--n", "11", "--t-end", "0.5",
+         "--frames", "50", "--set", "res=32", "stills=", "--quiet", "--out", str(out)],
+        out / "riemann" / "snapshot_0002.npz", lambda p: os.killpg(p.pid, signal.SIGINT), cwd=ROOT,
+        start_new_session=True)
+    assert alive, "the run ended before the interrupt could be sent, twice"
     # Then the run exits 130 with one line, and both MP4s are closed and decode (the worker ignored the
     # signal, drew the frames it had and closed its files), no temporary file left
     assert proc.returncode == 130 and "Traceback" not in err, err
