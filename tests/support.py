@@ -32,8 +32,13 @@ def interrupt_after(cmd, marker, send, *, attempts=2, **popen):
     by then did not test the interrupt (on a loaded machine the poll can miss the window), so it is tried
     again, up to `attempts` times; a signal that a running process ignores is a failure of the caller's
     assertions, never retried."""
+    import signal
     import subprocess
     import time
+    # the child starts with SIGINT at its default, as from a terminal: a process inherits an ignored SIGINT
+    # (and Python then never installs its KeyboardInterrupt handler), and this test process may have had it
+    # ignored by an in-process run before (seen: exit 0 after the signal, in fresh clones)
+    popen.setdefault("preexec_fn", lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     for _ in range(attempts):
         if marker.parent.exists():
             for old in marker.parent.parent.rglob("*"):
