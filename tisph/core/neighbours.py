@@ -132,7 +132,8 @@ class CellGrid:
         """hook(si, src, j, acc) for every real and ghost j in the (2 reach + 1)^dim cells around xi, row by row
         (a row: 2 reach + 1 cells along axis 0, one contiguous index range; from row to row the last axis
         varies fastest). The rows are a run-time loop, so each hook is compiled twice (reals, ghosts), not twice
-        per row (unrolled, 3D's 25 rows made 50 inlined copies of the force pass: COMPILE_NOTE)."""
+        per row (unrolled, 3D's 25 rows made 50 inlined copies of the force pass; compile times in
+        benchmarks/NOTES.md, "Exact (order-independent) sums and the run-time row loop")."""
         c = self.cell_coords(xi)
         n = self.ncell[None]
         x0 = ti.max(c[0] - self.reach, 0)

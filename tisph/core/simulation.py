@@ -45,11 +45,11 @@ class Simulation:
         need = max_cells_for(self.box, r_small)
         self.grid = CellGrid(self.box, self.n, min(need, 4 * self.n + 4096))
         self.walls = MirrorWalls(self.box)
+        self.exact_sums = cfg.sums == "exact"  # order-independent neighbour sums (core/sums.py)
         self.passes = Passes(dim=cfg.dim, kernel=self.kernel, eos=self.eos, method=self.method,
                              grid=self.grid, adaptive_h=self.adaptive, eta_h=cfg.eta_h,
-                             exact_sums=cfg.sums == "exact")
-        self.gradients = (GradientPass(dim=cfg.dim, kernel=self.kernel, grid=self.grid,
-                                       exact_sums=cfg.sums == "exact")
+                             exact_sums=self.exact_sums)
+        self.gradients = (GradientPass(dim=cfg.dim, kernel=self.kernel, grid=self.grid, exact_sums=self.exact_sums)
                           if self.method.needs_gradients else None)
         self.gradient_fallbacks = 0  # particles that used the plain SPH gradient (core/gradients.py), summed
         self.integrator = Leapfrog()

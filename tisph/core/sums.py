@@ -22,7 +22,7 @@ one, or after the flow changed by 16x) is re-run with the unit fixed from its ow
 depends only on the state, so it is deterministic. A non-finite term makes the particle's sum NaN, so the
 failure check (core/failure.py) still sees it.
 
-`sums = "float"` (the default) compiles to the plain float accumulation: none of the above is in the code.
+The modes are `tisph.config.SUMS`. `sums = "float"` (the default) compiles to the plain float accumulation: none of the above is in the code.
 """
 import math
 
@@ -30,7 +30,7 @@ import numpy as np
 import taichi as ti
 
 from ..backend import float_bits_int, is_f64, np_float
-from ..config import SUMS  # noqa: F401  (the registry of sum modes lives with the config that names one)
+
 _TARGET, _LO, _HI = 48, 40, 52  # log2 of the largest term in units: aimed at, and the accepted range
 
 
