@@ -4,10 +4,15 @@ Energy E = 1 released at the origin in cold gas at rest (rho0 = 1, p0 = 1e-6), g
 set-up of PySPH's pysph/examples/gas_dynamics/sedov.py (ndspmhd's initial conditions: 104^2 particles at
 spacing 0.01, E = 1 on the central particles, t_end = 0.1). Box [-0.5, 0.5]^d with mirror walls, far from the
 shock (R(0.1) = 0.365 in 2D; the 3D default t_end = 0.05 puts it at 0.347). Cell-centred lattice of n^d
-particles, symmetric about 0 (even n: none at the origin; odd n: one there, as in ndspmhd's), equal masses, constant
-h = eta_h dx (adaptive h would grow without bound in the evacuated core and, through the neighbour grid's
-one cell width, slow every particle down). The energy goes to the particles within blast_h h of the
-origin, weighted by the kernel W(r_i, h) (u_i = p0/((gamma-1) rho0) + E w_i / (m_i sum w)).
+particles, symmetric about 0 (even n: none at the origin; odd n: one there, as in ndspmhd's), equal masses, adaptive
+h = eta_h (m/rho)^(1/d), starting at eta_h dx: in the evacuated core h grows, so the core keeps expanding
+(with constant h its density sticks at the self-contribution m W(0) ~ 0.2 and it kept 30 % of E at t = 0.1,
+the shock 7 % behind R(t) at 104^2); the neighbour grid's per-cell reach keeps that from slowing the other
+particles (core/neighbours.py, update_reach). `--set h_mode=constant` for the fixed h. The energy goes to the
+particles within blast_h h of the origin, weighted by the kernel W(r_i, h) (u_i = p0/((gamma-1) rho0) + E w_i /
+(m_i sum w)). The Riemann methods need the two-shock impedances here (docs/physics.md §4a; the default): with
+Z = rho c the cold gas (c ~ 1e-3) takes almost no force from the hot core and the hot gas streams through
+the lattice in jets (`--set impedance=acoustic` shows it).
 Exact (Sedov 1959; tisph.analysis.sedov): R(t) = xi0 (E t^2/rho0)^(1/(d+2)), behind the shock the
 strong-shock density rho0 (g+1)/(g-1) = 4 falling to 0 at the centre. Metrics (error_norms): shock radius
 (half height of the binned density front) against R(t), peak binned density against (g+1)/(g-1), L1(rho)
@@ -23,7 +28,7 @@ from tisph.config import SimConfig
 CONFIG = SimConfig(
     dim=2, box_lo=(-0.5, -0.5), box_hi=(0.5, 0.5), walls=(True, True), gamma=5.0 / 3.0,
     method="riemann", methods=("classic", "riemann", "riemann-muscl"), kernel="gaussian",
-    h_mode="constant", eta_h=1.3, n=104, t_end=0.1, frames=20, cfl=0.3,
+    h_mode="adaptive", eta_h=1.3, n=104, t_end=0.1, frames=20, cfl=0.3,
     options=dict(
         geometry="cylindrical",  # cylindrical: 2D | spherical: 3D (unless given: t_end 0.05, n 30, cubic, eta_h 1.2)
         boundary="walls",        # walls: mirror walls on every axis | open: none (free edge)

@@ -5,7 +5,7 @@ import taichi as ti
 
 from tisph.physics.methods import METHODS
 from tisph.physics.methods.base import monaghan_phi
-from tisph.physics.riemann_solvers import acoustic_star, contact_velocity, split_star_pressure
+from tisph.physics.riemann_solvers import acoustic_star, contact_velocity, split_star_pressure, two_shock_impedances
 from tisph.core.simulation import Simulation
 from support import random_box_state
 
@@ -82,6 +82,46 @@ def test_acoustic_solver_signs(cpu64):
     assert np.allclose(star(1.0, 0.5, 2.0, 1.0, -0.5, 2.0)[:2], [2.0, 0.0], rtol=1e-15)
     s = star(3.0, 0.2, 1.5, 1.0, 0.1, 1.5)
     assert np.isclose(s[1], 0.15 + 2.0 / 3.0, rtol=1e-15) and s[1] == s[2]
+
+
+@ti.kernel
+def _two_shock(out: ti.template(), rho_l: float, u_l: float, p_l: float, rho_r: float, u_r: float, p_r: float,
+               gamma: float):
+    z_l = ti.sqrt(gamma * p_l * rho_l)
+    z_r = ti.sqrt(gamma * p_r * rho_r)
+    a = 0.25 * (gamma + 1.0)
+    zl, zr = two_shock_impedances(z_l, rho_l, z_r, rho_r, p_l - p_r, u_l - u_r, a)
+    out[0], out[1] = acoustic_star(p_l, u_l, zl, p_r, u_r, zr)
+    out[2], out[3] = acoustic_star(p_l, u_l, z_l, p_r, u_r, z_r)
+    # the same pair seen from R (direction reversed: u -> -u, L <-> R)
+    zr2, zl2 = two_shock_impedances(z_r, rho_r, z_l, rho_l, p_r - p_l, u_l - u_r, a)
+    out[4], out[5] = zl - zl2, zr - zr2
+
+
+@pytest.mark.parametrize("left,right,tol", [
+    ((1.0, 0.0, 20.0), (1.0, 0.0, 1e-6), 0.01),    # hot gas at rest next to cold gas (the Sedov start)
+    ((1.0, 1.0, 1e-6), (1.0, -1.0, 1e-6), 1e-5),   # cold streams colliding at 2 (the Noh centre)
+    ((1.0, 0.0, 1.0), (0.125, 0.0, 0.1), 0.25),    # Sod's states: -24 % (acoustic -35 %)
+    ((1.0, 0.05, 1.0), (1.0, -0.05, 1.0), 1e-12),  # a weak collision: two equal shocks, the Hugoniot
+])
+def test_two_shock_star_pressure_is_the_exact_one(cpu64, left, right, tol):
+    from tisph.analysis.exact_riemann import ExactRiemann
+    gamma = 5.0 / 3.0
+    out = ti.field(float, shape=6)
+    _two_shock(out, *left, *right, gamma)
+    p2, _, pa, _, dzl, dzr = out.to_numpy()
+    exact = ExactRiemann(left, right, gamma).p_star
+    # Given two states, Then the star pressure with the two-shock impedances (physics.md §4a) is the exact
+    # Riemann solution's within tol: exact for two shocks of equal strength (the collisions: the Hugoniot
+    # itself, up to p_R), 1 % for the hot-cold start; with a rarefaction of moderate strength (Sod) one
+    # fixed-point step leaves -24 %, still closer than the acoustic p*,
+    assert abs(p2 / exact - 1.0) < tol
+    assert abs(p2 - exact) <= abs(pa - exact)
+    if left[2] / right[2] > 1e3 or left[1] - right[1] > 1.0:
+        # while the acoustic p* of a cold side is off by orders of magnitude (Z = rho c -> 0)
+        assert abs(pa / exact - 1.0) > 0.5
+    # and the pair seen from the other side has the same two impedances, bitwise (exact antisymmetry)
+    assert dzl == 0.0 and dzr == 0.0
 
 
 @ti.kernel

@@ -90,3 +90,36 @@ def test_sort_is_cell_order_and_deterministic(cpu64):
     assert np.array_equal(a.reals.ident.to_numpy(), b.reals.ident.to_numpy())
     cells = a.grid.cell.to_numpy()[a.grid.order.to_numpy()]
     assert np.all(np.diff(cells) >= 0)
+
+
+@pytest.mark.parametrize("dim,n_side", [(2, 32), (3, 8)])  # 1D keeps the fixed reach (Simulation)
+@pytest.mark.parametrize("walls", [False, True])
+def test_variable_reach_equals_brute_force(cpu64, dim, n_side, walls):
+    # Given adaptive h (the grid's cells follow the smallest support and each cell searches its own reach)
+    # and smoothing lengths spread over 6x: 0.5-1.5 x 1.3 dx, and 2-3x in the slab x < 0.2 (a hot core),
+    import dataclasses
+    cfg, state = random_box_state(dim, n_side, seed=10 + dim, walls=walls)
+    sim = Simulation(dataclasses.replace(cfg, h_mode="adaptive"), state)
+    rng = np.random.default_rng(dim)
+    dx = 1.0 / n_side
+    h = 1.3 * dx * rng.uniform(0.5, 1.5, sim.n)
+    big = sim.reals.x.to_numpy()[:, 0] < 0.2
+    h[big] = 1.3 * dx * rng.uniform(2.0, 3.0, big.sum())
+    sim.reals.h.from_numpy(h)
+    sim.h_max, sim.h_min = float(h.max()), float(h.min())
+    sim._neighbours()  # re-bin, ghosts and per-cell reach for these h
+    cells = sim.grid.cells_in_use
+    occupied = np.diff(sim.grid.start.to_numpy()[:cells + 1]) > 0
+    reach = sim.grid.reach_of.to_numpy()[:cells][occupied]
+    k_global = int(np.ceil(sim.kernel.support * h.max() / sim.grid.width))
+    # When the production loop visits neighbours,
+    probe = NeighbourProbe(sim)
+    probe.run(sim.reals, sim.ghosts)
+    x, h = sim.reals.x.to_numpy(), sim.reals.h.to_numpy()
+    lo, hi = (cfg.box_lo, cfg.box_hi) if walls else ((-1e9,) * dim, (1e9,) * dim)
+    cnt, xs = brute_force(x, h, sim.kernel.support, lo, hi)
+    # Then every particle has exactly the brute-force neighbour set, although (2D; the 3D box is only a few
+    # supports wide) some cells search fewer cells than the largest h would need
+    assert dim == 3 or reach.min() < k_global
+    assert np.array_equal(probe.count.to_numpy(), cnt)
+    assert np.allclose(probe.xsum.to_numpy(), xs, rtol=0, atol=1e-12 * max(1.0, np.abs(xs).max()))

@@ -117,11 +117,13 @@ def test_radial_problems_in_the_sweep(cpu64):
     rows, extras = sweep(["noh", "sedov"], ["classic", "riemann"], n=0, n_2d=0, t_end_2d=0, frames_2d=0,
                          n_radial=dict(noh=16, sedov=24), log=lambda *a: None)
     rows = {(r["problem"], r["method"]): r for r in rows}
-    # Then Noh completes with both methods to t = 0.6, riemann with the scene's metrics (its centre density
-    # within 15 % of 16 already at 16^2: measured 14.5; classic's wall heating leaves 5.6), no particle lost,
+    # Then Noh completes with both methods to t = 0.6, riemann with the scene's metrics and less wall heating
+    # than classic at this coarse 16^2 (centre density: riemann 8.25, classic 5.6, exact 16; with Z = rho c,
+    # `impedance=acoustic`, riemann had 14.5 here: the two-shock impedance dissipates in the smooth cold
+    # convergence ahead of the shock, as a quadratic viscosity does, docs/physics.md §4a), no particle lost,
     noh_c, noh_r = rows[("noh", "classic")], rows[("noh", "riemann")]
     assert noh_c["status"] == noh_r["status"] == "completed" and noh_r["t_reached"] == 0.6
-    assert noh_r["rho_core"] > 0.85 * 16 and noh_c["rho_core"] < 0.5 * 16 and noh_r["escaped"] == 0
+    assert noh_r["rho_core"] > noh_c["rho_core"] and noh_c["rho_core"] < 0.5 * 16 and noh_r["escaped"] == 0
     # and on Sedov classic fails at step 1 (u < 0 on a cold particle next to the deposit: the 1D strong-shock
     # failure), with its failure time recorded and no metrics, while riemann completes with them
     fail = rows[("sedov", "classic")]

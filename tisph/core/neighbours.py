@@ -19,8 +19,9 @@ import taichi as ti
 class CellGrid:
     REACH = 2  # cells per support radius: the search covers +-REACH cells per axis (see set_support)
 
-    def __init__(self, box, n_real, max_cells, reach=None):
-        """Cells over `box` (a core.box.Box) plus one support beyond it, for n_real particles."""
+    def __init__(self, box, n_real, max_cells, reach=None, variable_reach=False):
+        """Cells over `box` (a core.box.Box) plus one support beyond it, for n_real particles; `variable_reach`:
+        each cell searches its own number of cells (adaptive h, see update_reach)."""
         self.reach = int(reach if reach is not None else self.REACH)
         self.dim = dim = box.dim
         self.box_lo = np.asarray(box.lo, float)
@@ -40,16 +41,24 @@ class CellGrid:
         self.order = ti.field(ti.i32, shape=n_real)   # order[k] = particle that goes to slot k
         self.width = None
         self.cells_in_use = None
+        # variable reach (adaptive h): cells sized for the smallest support, each searching as far as the
+        # largest h that can reach it needs (update_reach); constant h compiles the fixed-reach loop
+        self.variable_reach = bool(variable_reach)
+        if self.variable_reach:
+            self.cell_k = ti.field(ti.i32, shape=self.max_cells)    # ceil(support * max h in cell / width)
+            self.reach_of = ti.field(ti.i32, shape=self.max_cells)  # cells searched per axis around cell c
+            self._tmp = [ti.field(ti.i32, shape=self.max_cells) for _ in range(2)]
 
-    def set_support(self, radius):
+    def set_support(self, radius, width=None):
         """Choose cells of width >= radius / reach covering the box plus `radius` beyond each wall (ghosts
         live there), so that every neighbour within `radius` lies within `reach` cells along each axis. With
         reach 2 the (2 reach + 1)^dim cells searched cover 6.25 R^2 (2D) and 15.6 R^3 (3D) against 9 R^2 and
         27 R^3 for cells of width R: 1.4x and 1.7x fewer candidates per neighbour (docs/performance.md §2).
-        If that needs more than max_cells, the cells get wider (slower, still exact)."""
+        If that needs more than max_cells, the cells get wider (slower, still exact). `width` (variable reach
+        only): cells of that width instead, covering the box plus `radius` (the largest support)."""
         lo = self.box_lo - radius
         ext = (self.box_hi - self.box_lo) + 2.0 * radius
-        width = float(radius) / self.reach
+        width = float(radius) / self.reach if width is None else float(width)
         while True:
             n = np.maximum(1, np.floor(ext / width * (1.0 - 1e-12)).astype(int))
             if int(np.prod(n)) <= self.max_cells:
@@ -126,6 +135,86 @@ class CellGrid:
             g.src[k] = g.src_tmp[k]
             g.flip[k] = g.flip_tmp[k]
 
+    # ------------------------------------------------------------------ variable reach (adaptive h)
+    MAX_LEVELS = 8  # reach levels of update_reach: level l holds cells of own reach in (2^(l-1), 2^l]
+
+    def update_reach(self, reals, ghosts, n_ghosts, support):
+        """After binning (reals sorted, ghosts binned, their h filled): each cell's search reach, an exact bound
+        for the pairs of the passes. A pair interacts only if r < support * (h_i + h_j)/2 <= support *
+        max(h_i, h_j). Own reach k(c) = ceil(support * max h in c / width) covers every j with h_j <= h_i; a j
+        with h_j > h_i has x_i within support * h_j, so cell c_i lies within k(c_j) cells (per axis) of c_j.
+        reach(c) = max(k(c), max of k(c') over the cells c' that have c within k(c') cells): a max-dilation,
+        done exactly and cheaply per level of k (level l: k in (2^(l-1), 2^l], a box max-filter of radius
+        2^l, separable per axis; the last level takes every larger k with the largest k as radius). So the
+        candidates follow the local h: a dense particle next to dense ones searches few cells, one next to
+        a large-h particle searches far enough for it (docs/performance.md §2a). Integer work only, so runs
+        stay bitwise deterministic; the candidate set may be larger than the neighbours, never smaller."""
+        k_max = self._own_reach(reals, ghosts, n_ghosts, float(support))
+        radii = [min(2 ** lev, k_max) for lev in range(self.MAX_LEVELS)]
+        radii[-1] = max(radii[-1], k_max)
+        for lev, rad in enumerate(radii):
+            lo = 0 if lev == 0 else 2 ** (lev - 1)
+            hi = k_max if lev == self.MAX_LEVELS - 1 else 2 ** lev
+            if lo >= k_max:
+                break
+            self._dilate(lo, hi, rad)
+
+    @ti.kernel
+    def _own_reach(self, reals: ti.template(), ghosts: ti.template(), n_ghosts: ti.i32, support: float) -> ti.i32:
+        ncells = self._ncells()
+        scale = support * self.inv_width[None] * (1.0 + 1e-9)  # a hair up: ceil never rounds a reach down
+        k_max = 0
+        for c in range(ncells):
+            hm = 0.0
+            for j in range(self.start[c], self.start[c + 1]):
+                hm = ti.max(hm, reals.h[j])
+            for j in range(self.gstart[c], self.gstart[c + 1]):
+                hm = ti.max(hm, ghosts.h[j])
+            k = ti.cast(ti.ceil(hm * scale), ti.i32)
+            self.cell_k[c] = k
+            self.reach_of[c] = k
+            ti.atomic_max(k_max, k)
+        return k_max
+
+    @ti.kernel
+    def _dilate(self, lo: ti.i32, hi: ti.i32, rad: ti.i32):
+        """reach_of = max(reach_of, box max-filter of radius rad of the cells whose own reach is in (lo, hi])."""
+        ncells = self._ncells()
+        for c in range(ncells):
+            k = self.cell_k[c]
+            self._tmp[0][c] = ti.select((k > lo) & (k <= hi), k, 0)
+        for a in ti.static(range(self.dim)):  # _tmp[0] -> _tmp[1] -> _tmp[0] ...
+            fr = ti.static(self._tmp[a % 2])
+            to = ti.static(self._tmp[(a + 1) % 2])
+            for c in range(ncells):
+                cc = self.unflat(c)
+                m = 0
+                for d in range(ti.max(cc[a] - rad, 0), ti.min(cc[a] + rad, self.ncell[None][a] - 1) + 1):
+                    e = cc
+                    e[a] = d
+                    m = ti.max(m, fr[self.flat(e)])
+                to[c] = m
+        res = ti.static(self._tmp[self.dim % 2])
+        for c in range(ncells):
+            self.reach_of[c] = ti.max(self.reach_of[c], res[c])
+
+    @ti.func
+    def _ncells(self):
+        ncells = 1
+        for d in ti.static(range(self.dim)):
+            ncells *= self.ncell[None][d]
+        return ncells
+
+    @ti.func
+    def unflat(self, idx):
+        c = ti.Vector.zero(ti.i32, self.dim)
+        rem = idx
+        for d in ti.static(range(self.dim)):  # axis 0 fastest (flat's order)
+            c[d] = rem % self.ncell[None][d]
+            rem = rem // self.ncell[None][d]
+        return c
+
+    # ------------------------------------------------------------------ the neighbour loop
     @ti.func
     def for_each_neighbour(self, xi, reals: ti.template(), ghosts: ti.template(), hook: ti.template(),
                            si: ti.template(), acc: ti.template()):
@@ -133,20 +222,32 @@ class CellGrid:
         (a row: 2 reach + 1 cells along axis 0, one contiguous index range; from row to row the last axis
         varies fastest). The rows are a run-time loop, so each hook is compiled twice (reals, ghosts), not twice
         per row (unrolled, 3D's 25 rows made 50 inlined copies of the force pass; compile times in
-        benchmarks/NOTES.md, "Exact (order-independent) sums and the run-time row loop")."""
+        benchmarks/NOTES.md, "Exact (order-independent) sums and the run-time row loop"). With variable reach
+        the reach is the cell's own (update_reach), a run-time number; otherwise the compile-time REACH."""
         c = self.cell_coords(xi)
+        if ti.static(self.variable_reach):
+            self._rows(c, self.reach_of[self.flat(c)], reals, ghosts, hook, si, acc)
+        else:
+            self._rows(c, ti.static(self.reach), reals, ghosts, hook, si, acc)
+
+    @ti.func
+    def _rows(self, c, reach, reals: ti.template(), ghosts: ti.template(), hook: ti.template(),
+              si: ti.template(), acc: ti.template()):
+        """The (2 reach + 1)^(dim-1) rows around cell c; row offsets kept as an odometer (the last axis
+        fastest; no division per row)."""
         n = self.ncell[None]
-        x0 = ti.max(c[0] - self.reach, 0)
-        x1 = ti.min(c[0] + self.reach, n[0] - 1)
-        side = ti.static(2 * self.reach + 1)
-        for r in range(ti.static(side ** (self.dim - 1))):
+        x0 = ti.max(c[0] - reach, 0)
+        x1 = ti.min(c[0] + reach, n[0] - 1)
+        rows = 1
+        for _ in ti.static(range(self.dim - 1)):
+            rows *= 2 * reach + 1
+        off = ti.Vector([-reach] * self.dim, ti.i32)  # off[0] unused: a row spans axis 0
+        for _r in range(rows):
             inside = True
-            row = ti.Vector.zero(ti.i32, self.dim)
-            rem = r
-            for e in ti.static(range(self.dim - 1)):
-                d = ti.static(self.dim - 1 - e)  # the last axis varies fastest
-                row[d] = c[d] + rem % side - self.reach
-                rem = rem // side
+            row = c
+            row[0] = 0  # base + x0 ... base + x1 is the row's index range
+            for d in ti.static(range(1, self.dim)):
+                row[d] = c[d] + off[d]
                 if row[d] < 0 or row[d] >= n[d]:
                     inside = False
             if inside:
@@ -155,6 +256,16 @@ class CellGrid:
                     hook(si, reals, j, acc)
                 for j in range(self.gstart[base + x0], self.gstart[base + x1 + 1]):
                     hook(si, ghosts, j, acc)
+            # next row: the last axis fastest
+            carry = True
+            for e in ti.static(range(self.dim - 1)):
+                d = ti.static(self.dim - 1 - e)
+                if carry:
+                    off[d] += 1
+                    carry = False
+                    if off[d] > reach:
+                        off[d] = -reach
+                        carry = True
 
 
 def max_cells_for(box, radius, factor=1.0, reach=None):

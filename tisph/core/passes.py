@@ -54,18 +54,21 @@ class Passes:
 
     @ti.kernel
     def finish_step(self, reals: ti.template(), integrator: ti.template(), cfl: float,
-                    h_max: ti.template()) -> float:
+                    h_max: ti.template(), h_min: ti.template()) -> float:
         """After the force pass: the next CFL time step (returned), then, for adaptive h (physics.md §1),
-        h_i = eta_h (m_i / rho_i)^(1/dim) from the latest summation density and its maximum into h_max."""
+        h_i = eta_h (m_i / rho_i)^(1/dim) from the latest summation density, its maximum into h_max and its
+        minimum into h_min."""
         dt = ti.math.inf
         for i in range(reals.n):
             ti.atomic_min(dt, integrator.cfl_dt_i(reals, i, cfl))
         if ti.static(self.adaptive_h):
             h_max[None] = 0.0
+            h_min[None] = ti.math.inf
             for i in range(reals.n):
                 h = self.eta_h * ti.pow(reals.m[i] / reals.rho[i], 1.0 / self.dim)
                 reals.h[i] = h
                 ti.atomic_max(h_max[None], h)
+                ti.atomic_min(h_min[None], h)
         return dt
 
     # ------------------------------------------------------------------ forces, eqs. (2)-(3) or (17)-(18)

@@ -29,7 +29,8 @@ class Simulation:
         self.dim = cfg.dim
         self.eos = IdealGas(cfg.gamma)
         self.kernel = make_kernel(cfg.kernel, cfg.dim)
-        self.method = make_method(self.method_name, dim=cfg.dim, eos=self.eos, alpha=cfg.alpha, beta=cfg.beta)
+        self.method = make_method(self.method_name, dim=cfg.dim, eos=self.eos, alpha=cfg.alpha, beta=cfg.beta,
+                                  impedance=cfg.impedance)
         st = initial.validated(cfg, self.eos)
         self.n = len(st["m"])
         self.extra = self.method.pair_fields()  # the method's per-particle pair fields (gradients), if any
@@ -37,13 +38,18 @@ class Simulation:
         self.reals.load(x=st["x"], v=st["v"], m=st["m"], u=st["u"], h=st["h"])
         self.adaptive = cfg.h_mode == "adaptive"
         self.h_max = float(st["h"].max())
+        self.h_min = float(st["h"].min())
         self._h_max = ti.field(float, shape=())
+        self._h_min = ti.field(float, shape=())
         # adaptive h may shrink under compression: allocate cells for half the smallest initial support,
         # capped near the particle count (past the cap the cells grow wider: slower, never wrong)
         r_small = self.kernel.support * float(st["h"].min()) * (0.5 if self.adaptive else 1.0)
         self.box = Box.of(cfg)
         need = max_cells_for(self.box, r_small)
-        self.grid = CellGrid(self.box, self.n, min(need, 4 * self.n + 4096))
+        # variable reach (per-cell search range, neighbours.update_reach) for adaptive h in 2D and 3D; 1D is
+        # launch-bound (its few candidates per row cost less than the extra launches of update_reach)
+        self.variable_reach = self.adaptive and cfg.dim >= 2
+        self.grid = CellGrid(self.box, self.n, min(need, 4 * self.n + 4096), variable_reach=self.variable_reach)
         self.walls = MirrorWalls(self.box)
         self.exact_sums = cfg.sums == "exact"  # order-independent neighbour sums (core/sums.py)
         self.passes = Passes(dim=cfg.dim, kernel=self.kernel, eos=self.eos, method=self.method,
@@ -66,9 +72,11 @@ class Simulation:
     # ------------------------------------------------------------------ neighbours and passes
     def _neighbours(self):
         radius = self.kernel.support * self.h_max
-        if radius != self._radius:
-            self.grid.set_support(radius)
-            self._radius = radius
+        # adaptive h: cells sized for the smallest support, each searching as far as its cell needs
+        width = self.kernel.support * self.h_min / self.grid.reach if self.variable_reach else None
+        if (radius, width) != self._radius:
+            self.grid.set_support(radius, width)
+            self._radius = (radius, width)
         self.grid.sort_reals(self.reals)
         n = self.walls.generate(self.reals, self.ghosts, radius)
         if n > self.ghosts.capacity:  # grow and retry: never drop a ghost
@@ -77,6 +85,8 @@ class Simulation:
         self.n_ghosts = n
         self.grid.sort_ghosts(self.ghosts, n)
         self.walls.fill_geometry(self.reals, self.ghosts, n)
+        if self.variable_reach:
+            self.grid.update_reach(self.reals, self.ghosts, n, self.kernel.support)
 
     def _evaluate(self):
         """Density + EOS, ghost state, [gradients,] force pass, for the current positions and predicted v, u."""
@@ -99,9 +109,10 @@ class Simulation:
     def _after_forces(self):
         # adaptive h (physics.md §1): updated once per step from the latest summation density, used from the
         # next step on, so the neighbour grid built for h_max stays valid through a step
-        self.dt = self.passes.finish_step(self.reals, self.integrator, self.cfg.cfl, self._h_max)
+        self.dt = self.passes.finish_step(self.reals, self.integrator, self.cfg.cfl, self._h_max, self._h_min)
         if self.adaptive:
             self.h_max = float(self._h_max[None])
+            self.h_min = float(self._h_min[None])
 
     def _prime(self):
         self._neighbours()
@@ -194,6 +205,7 @@ class Simulation:
         self.reals.rho.from_numpy(np.asarray(snap["rho"], dtype=np_float()).reshape(self.n))
         self.t, self.steps = float(snap["t"]), int(snap["step"])
         self.dt, self.h_max = float(snap["dt"]), float(snap["h_max"])
+        self.h_min = float(np.min(snap["h"]))  # = finish_step's minimum of the same h
         for key, sums in self._sums().items():
             if key in snap:
                 sums.restore_units(snap[key])

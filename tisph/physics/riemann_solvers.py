@@ -23,6 +23,27 @@ def acoustic_pressure_inv(p_l, z_l, p_r, z_r, du_lr, inv_z):
 
 
 @ti.func
+def two_shock_impedances(z_l, rho_l, z_r, rho_r, dp_lr, du_lr, a):
+    """physics.md §4a: the impedances of a two-shock approximation (Dukowicz 1985, J. Comput. Phys. 61, 119), one
+    fixed-point step from the acoustic star state. A side that the acoustic contact velocity u* compresses, by
+    the particle-velocity jump w = u_L - u* > 0 (left) or u* - u_R > 0 (right), carries a shock whose Lagrangian
+    speed in an ideal gas is exactly W = a w + sqrt(c^2 + (a w)^2), a = (gamma + 1)/4 (the Hugoniot), so
+        Z = rho a w + sqrt((rho c)^2 + (rho a w)^2);
+    a side it expands keeps Z = rho c (acoustic). With dp = p_L - p_R and du = u_L - u_R:
+        u_L - u* = (Z_R du - dp)/(Z_L + Z_R),   u* - u_R = (Z_L du + dp)/(Z_L + Z_R).
+    Why: rho c of a cold gas (p -> 0) is -> 0, so the acoustic p* = (Z_R p_L + Z_L p_R + ...)/(Z_L + Z_R) of a
+    hot particle next to a cold one is ~ p_cold: the hot gas pushes nothing and streams through the cold lattice
+    (the Sedov blast's jets). Here p* -> the strong-shock ram pressure; for p_L = 20, p_R = 1e-6, rho = 1 at rest,
+    gamma = 5/3 the step gives p* = 8.89 (exact Riemann solution 8.9; acoustic 0.0045). Equal to the acoustic Z for
+    weak waves (w << c: Z = rho c + rho a w + O(w^2)). Swapping L and R swaps the two results bitwise (dp, du
+    enter as z du + dp and z du - dp), so the pair terms keep their exact antisymmetry."""
+    inv = 1.0 / (z_l + z_r)
+    q_l = a * rho_l * ti.max(z_r * du_lr - dp_lr, 0.0) * inv
+    q_r = a * rho_r * ti.max(z_l * du_lr + dp_lr, 0.0) * inv
+    return q_l + ti.sqrt(z_l * z_l + q_l * q_l), q_r + ti.sqrt(z_r * z_r + q_r * q_r)
+
+
+@ti.func
 def split_pressure_inv(p_i, z_i, p_j, z_j, phi, inv_z):
     """physics.md §5, paper eqs. (13) and (16): p* = p*_a + p*_b with
     p*_a = (Z_j p_i + Z_i p_j)/(Z_i + Z_j)      (impedance-weighted mean)

@@ -37,9 +37,13 @@ class Method:
     name = "base"
     conserves_energy = True  # total energy rate is zero in semi-discrete form
     needs_gradients = False  # True: the gradient pass (core/gradients.py) runs before the force pass
+    fixed_impedance = None   # a name from config.IMPEDANCES that this method always uses (None: the config's)
 
-    def __init__(self, *, dim, eos, alpha=1.0, beta=1.0):
+    def __init__(self, *, dim, eos, alpha=1.0, beta=1.0, impedance="acoustic"):
         self.dim, self.eos, self.alpha, self.beta = dim, eos, float(alpha), float(beta)
+        # "acoustic" | "two-shock": how the Riemann methods form Z (config.IMPEDANCES, riemann_solvers.py)
+        self.impedance = self.fixed_impedance or impedance
+        self.shock_a = 0.25 * (eos.gamma + 1.0)  # the ideal-gas Hugoniot's slope (gamma + 1)/4 (physics.md §4a)
 
     def pair_fields(self):
         """Extra per-particle fields the pair hook reads, name -> Taichi type (none for first-order methods)."""

@@ -10,7 +10,7 @@ shared division 1/((Z_i + Z_j)(r^2 + eta^2) rho_i rho_j) per pair for speed.
 """
 import taichi as ti
 
-from ..riemann_solvers import acoustic_pressure_inv, contact_velocity_inv, split_pressure_inv
+from ..riemann_solvers import acoustic_pressure_inv, contact_velocity_inv, split_pressure_inv, two_shock_impedances
 from .base import Method, eta_term
 
 
@@ -36,16 +36,18 @@ class Riemann(Method):
 
     @ti.func
     def force_pair(self, si, sj, x_ij, r2, inv_r, hbar, fw):
+        v_ij = si.v - sj.v
+        du_lr = -v_ij.dot(x_ij) * inv_r                         # u_L - u_R along e_ij
         z_i = si.rho * si.c
         z_j = sj.rho * sj.c
+        if ti.static(self.impedance == "two-shock"):
+            z_i, z_j = two_shock_impedances(z_i, si.rho, z_j, sj.rho, si.p - sj.p, du_lr, self.shock_a)
         zs = z_i + z_j
         d2 = eta_term(r2, hbar)
         rr = si.rho * sj.rho
         inv = 1.0 / (zs * d2 * rr)
         inv_z = inv * d2 * rr
-        v_ij = si.v - sj.v
         phi = hbar * v_ij.dot(x_ij) * (inv * zs * rr)          # Monaghan's phi_ij (physics.md §0)
-        du_lr = -v_ij.dot(x_ij) * inv_r                         # u_L - u_R along e_ij
         p_star = self.star_pressure(si, sj, z_i, z_j, inv_z, phi, du_lr)
         coef = 2.0 * sj.m * p_star * (inv * zs * d2)          # 2 m_j p*/(rho_i rho_j)
         return -coef * fw * x_ij, coef * self.energy_velocity_term(si, sj, x_ij, inv_r, fw, z_i, z_j, inv_z)
@@ -57,6 +59,7 @@ class RiemannAcoustic(Riemann):
     approaching or not. It goes negative in strong rarefactions (the 123 problem): kept for the stability
     comparison, it shows why the paper switches the viscous part p*_b."""
     name = "riemann-acoustic"
+    fixed_impedance = "acoustic"  # Z = rho c always: the paper's solver
 
     @ti.func
     def star_pressure(self, si, sj, z_i, z_j, inv_z, phi, du_lr):
@@ -73,6 +76,7 @@ class RiemannPaper(Riemann):
     Equals `riemann` in 1D; in 2D/3D it does not conserve total energy (compression heating scaled by
     sum_a |cos theta_a|^3, about 0.85 on average in 2D). Faithful, for reproducing the paper; not default."""
     name = "riemann-paper"
+    fixed_impedance = "acoustic"  # Z = rho c always: the paper's solver
     conserves_energy = False
 
     @ti.func
