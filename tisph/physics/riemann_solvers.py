@@ -37,10 +37,19 @@ def two_shock_impedances(z_l, rho_l, z_r, rho_r, dp_lr, du_lr, a):
     gamma = 5/3 the step gives p* = 8.89 (exact Riemann solution 8.9; acoustic 0.0045). Equal to the acoustic Z for
     weak waves (w << c: Z = rho c + rho a w + O(w^2)). Swapping L and R swaps the two results bitwise (dp, du
     enter as z du + dp and z du - dp), so the pair terms keep their exact antisymmetry."""
-    inv = 1.0 / (z_l + z_r)
-    q_l = a * rho_l * ti.max(z_r * du_lr - dp_lr, 0.0) * inv
-    q_r = a * rho_r * ti.max(z_l * du_lr + dp_lr, 0.0) * inv
-    return q_l + ti.sqrt(z_l * z_l + q_l * q_l), q_r + ti.sqrt(z_r * z_r + q_r * q_r)
+    n_l, n_r, s = two_shock_scaled(z_l, rho_l, z_r, rho_r, dp_lr, du_lr, a)
+    return n_l / s, n_r / s
+
+
+@ti.func
+def two_shock_scaled(z_l, rho_l, z_r, rho_r, dp_lr, du_lr, a):
+    """two_shock_impedances without a division: (s Z_L, s Z_R, s) with s = rho_L c_L + rho_R c_R (the pair loops
+    fold 1/s into their one common denominator, docs/performance.md §4)."""
+    s = z_l + z_r
+    q_l = a * rho_l * ti.max(z_r * du_lr - dp_lr, 0.0)   # s rho_L a w_L
+    q_r = a * rho_r * ti.max(z_l * du_lr + dp_lr, 0.0)
+    zl_s, zr_s = z_l * s, z_r * s
+    return q_l + ti.sqrt(zl_s * zl_s + q_l * q_l), q_r + ti.sqrt(zr_s * zr_s + q_r * q_r), s
 
 
 @ti.func

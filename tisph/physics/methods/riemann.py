@@ -10,7 +10,7 @@ shared division 1/((Z_i + Z_j)(r^2 + eta^2) rho_i rho_j) per pair for speed.
 """
 import taichi as ti
 
-from ..riemann_solvers import acoustic_pressure_inv, contact_velocity_inv, split_pressure_inv, two_shock_impedances
+from ..riemann_solvers import acoustic_pressure_inv, contact_velocity_inv, split_pressure_inv, two_shock_scaled
 from .base import Method, eta_term
 
 
@@ -26,6 +26,24 @@ class Riemann(Method):
         return split_pressure_inv(si.p, z_i, sj.p, z_j, phi, inv_z)
 
     @ti.func
+    def impedances(self, z_i, rho_i, z_j, rho_j, dp, du, d2, rr):
+        """(Z_i, Z_j, 1/((Z_i + Z_j) d2 rr)) with one division: Z = rho c (acoustic) or the two-shock impedances
+        of physics.md §4a from the given rho c (two_shock_scaled; with N = s (Z_i + Z_j) and D = 1/(s N d2 rr),
+        1/s = D N d2 rr and 1/((Z_i + Z_j) d2 rr) = s^2 D). Symmetric in i and j, bitwise."""
+        inv = 0.0
+        if ti.static(self.impedance == "two-shock"):
+            n_i, n_j, s = two_shock_scaled(z_i, rho_i, z_j, rho_j, dp, du, self.shock_a)
+            ns = n_i + n_j
+            dd = d2 * rr
+            big = 1.0 / (s * ns * dd)
+            inv_s = big * ns * dd
+            z_i, z_j = n_i * inv_s, n_j * inv_s
+            inv = s * s * big
+        else:
+            inv = 1.0 / ((z_i + z_j) * d2 * rr)
+        return z_i, z_j, inv
+
+    @ti.func
     def energy_velocity_term(self, si, sj, x_ij, inv_r, fw, z_i, z_j, inv_z):
         """(v_i - u* e_ij).grad_i W with u* = (Z_i u_L + Z_j u_R + p_i - p_j)/(Z_i + Z_j) along e_ij (physics.md §4);
         e_ij.grad_i W = -fw r."""
@@ -38,14 +56,10 @@ class Riemann(Method):
     def force_pair(self, si, sj, x_ij, r2, inv_r, hbar, fw):
         v_ij = si.v - sj.v
         du_lr = -v_ij.dot(x_ij) * inv_r                         # u_L - u_R along e_ij
-        z_i = si.rho * si.c
-        z_j = sj.rho * sj.c
-        if ti.static(self.impedance == "two-shock"):
-            z_i, z_j = two_shock_impedances(z_i, si.rho, z_j, sj.rho, si.p - sj.p, du_lr, self.shock_a)
-        zs = z_i + z_j
         d2 = eta_term(r2, hbar)
         rr = si.rho * sj.rho
-        inv = 1.0 / (zs * d2 * rr)
+        z_i, z_j, inv = self.impedances(si.rho * si.c, si.rho, sj.rho * sj.c, sj.rho, si.p - sj.p, du_lr, d2, rr)
+        zs = z_i + z_j
         inv_z = inv * d2 * rr
         phi = hbar * v_ij.dot(x_ij) * (inv * zs * rr)          # Monaghan's phi_ij (physics.md §0)
         p_star = self.star_pressure(si, sj, z_i, z_j, inv_z, phi, du_lr)

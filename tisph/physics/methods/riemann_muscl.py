@@ -22,7 +22,7 @@ energy are conserved exactly in semi-discrete form, as for `riemann`. Gradients:
 import taichi as ti
 
 from ..reconstruction import close_pair_factor, midpoint_states, ordered_midpoint_states, van_leer3
-from ..riemann_solvers import contact_velocity_inv, split_pressure_inv, two_shock_impedances
+from ..riemann_solvers import contact_velocity_inv, split_pressure_inv
 from .base import eta_term
 from .riemann import Riemann
 
@@ -58,12 +58,11 @@ class RiemannMUSCL(Riemann):
         if ti.static(self.reconstruct_impedance):
             z_i = ti.sqrt(self.eos.gamma * pl * rl)     # Z = rho c of the reconstructed states
             z_j = ti.sqrt(self.eos.gamma * pr * rr_)
-        if ti.static(self.impedance == "two-shock"):              # from the reconstructed jumps (physics.md §4a)
-            z_i, z_j = two_shock_impedances(z_i, rl, z_j, rr_, pl - pr, (wr - wl) * inv_r, self.shock_a)
-        zs = z_i + z_j
         d2 = eta_term(r2, hbar)
         rr = si.rho * sj.rho
-        inv = 1.0 / (zs * d2 * rr)
+        # two-shock impedances (physics.md §4a) from the reconstructed jumps
+        z_i, z_j, inv = self.impedances(z_i, rl, z_j, rr_, pl - pr, (wr - wl) * inv_r, d2, rr)
+        zs = z_i + z_j
         inv_z = inv * d2 * rr
         phi = hbar * (wl - wr) * (inv * zs * rr)    # phi_ij of eq. (16) from the reconstructed jump
         p_star = split_pressure_inv(si.p, z_i, sj.p, z_j, phi, inv_z)
