@@ -109,3 +109,18 @@ def test_bad_input_is_one_line_exit_2(capsys, sets, words):
     assert code == 2 and len(lines) == 1 and "Traceback" not in err, err
     for w in words:
         assert w.lower() in lines[0].lower(), err
+
+
+def test_adaptive_restart_is_bitwise(capsys, tmp_path):
+    # Given the 2D blast with adaptive h (the per-cell neighbour reach, core/neighbours.py update_reach),
+    # writing snapshots at t = 0.005 and 0.01,
+    common = [SCENE.path, "--method", "riemann", "--n", "24", "--t-end", "0.01", "--frames", "2", "--renderer",
+              "none", "--quiet", "--set", "stills="]
+    assert cli(capsys, *common, "--out", tmp_path / "a")[0] == 0
+    # When a second run restarts from the first snapshot and continues,
+    code, err = cli(capsys, *common, "--out", tmp_path / "b", "--restart", tmp_path / "a/riemann/snapshot_0000.npz")
+    assert code == 0, err
+    # Then the end states are equal bit for bit (h, h_min and the cells' reach follow from the snapshot)
+    za, zb = (np.load(tmp_path / d / "riemann/snapshot_0001.npz") for d in ("a", "b"))
+    for key in ("x", "v", "u", "h", "rho", "a", "du"):
+        assert np.array_equal(za[key], zb[key]), key
