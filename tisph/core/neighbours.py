@@ -10,6 +10,10 @@ PrefixSumExecutor does not run on ti.cpu (docs/design.md §2.1); the serial scan
 A pair loop calls `for_each_neighbour(xi, reals, ghosts, hook, si, acc)`: for each cell row along axis 0
 ((2 reach + 1)^(dim-1) rows, each a contiguous index range of 2 reach + 1 cells) it calls `hook(si, src, j, acc)` for every candidate j of
 both sets; `hook` does the distance test (branch-free) and accumulates into `acc`.
+
+Adaptive h in 2D and 3D (`variable_reach`): the cells are sized for the smallest support and every cell has its
+own reach, an exact bound from the supports of the particles around it (`update_reach`, docs/performance.md
+§2a), so the candidates follow the local h instead of the largest h anywhere.
 """
 import numpy as np
 import taichi as ti
