@@ -16,7 +16,8 @@ from .base import Method, eta_term
 
 @ti.data_oriented
 class Riemann(Method):
-    """`riemann` (physics.md §5, the default): split p* = p*_a + p*_b (eqs. 13, 16), line-of-centres u*.
+    """`riemann` (physics.md §5, the default): split p* = p*_a + p*_b (eqs. 13, 16), line-of-centres u*, with
+    the impedances Z of the config's `impedance` (physics.md §4a: two-shock by default, rho c as in the paper).
     Conserves momentum, angular momentum and total energy exactly in semi-discrete form."""
     name = "riemann"
 
