@@ -11,7 +11,7 @@ from matplotlib.ticker import NullFormatter
 
 COLOURS = {"classic": "tab:blue", "riemann": "tab:red", "riemann-paper": "tab:orange", "pysph-adke": "tab:green",
            "pysph-mpm": "tab:purple", "pysph-gsph": "tab:brown", "riemann-acoustic": "tab:pink", "riemann-muscl": "black",
-           "riemann-muscl-cg": "tab:grey"}
+           "riemann-muscl-cg": "tab:grey", "pysph-psph": "tab:olive", "pysph-tsph": "tab:cyan"}
 MARKERS = {("cpu", "f64"): "o", ("cpu", "f32"): "s", ("vulkan", "f64"): "^", ("vulkan", "f32"): "v",
            ("cuda", "f64"): "D", ("cuda", "f32"): "d"}
 METHOD_STYLE = ("tab:blue", "tab:red", "tab:green", "tab:purple", "tab:orange")  # stability: by method order
