@@ -9,8 +9,8 @@ is printed with its ratio to the first variant, the pairs per particle and the c
 """
 import os
 import sys
-import time
 
+from step_cost import best_step_times  # benchmarks/step_cost.py (this folder)
 from tisph import backend
 from tisph.core.simulation import Simulation
 from tisph.scene import SCENES_DIR, load_scene
@@ -28,13 +28,7 @@ def main(argv):
         while s.t < t0:
             s.step(s.dt)
         sims[md] = s
-    best = {m: float("inf") for m in modes}
-    for _ in range(int(os.environ.get("BLOCKS", "6"))):
-        for m, s in sims.items():
-            a = time.perf_counter()
-            for _ in range(5):
-                s.step(s.dt)
-            best[m] = min(best[m], (time.perf_counter() - a) / 5)
+    best = best_step_times(sims, blocks=int(os.environ.get("BLOCKS", "6")))
     for m in modes:
         s = sims[m]
         print(f"{scene} n={n} t0={t0} {m:22s} {best[m] * 1e3:8.2f} ms/step  ratio {best[m] / best[modes[0]]:.2f}  "

@@ -17,6 +17,19 @@ from tisph.core.simulation import Simulation
 from tisph.scene import SCENES_DIR, load_scene
 
 
+def best_step_times(sims, blocks, steps=5):
+    """{name: seconds per step}: the minimum over `blocks` blocks of `steps` steps, the simulations of `sims`
+    (name -> Simulation) alternating block by block."""
+    best = {m: float("inf") for m in sims}
+    for _ in range(blocks):
+        for m, s in sims.items():
+            t0 = time.perf_counter()
+            for _ in range(steps):
+                s.step(s.dt)
+            best[m] = min(best[m], (time.perf_counter() - t0) / steps)
+    return best
+
+
 def main(argv):
     fast_math = None
     if argv[:1] == ["--fast-math"]:
@@ -35,13 +48,7 @@ def main(argv):
     for s in sims.values():
         for _ in range(3):
             s.step(s.dt)
-    best = {m: float("inf") for m in methods}
-    for _ in range(3):
-        for m, s in sims.items():
-            t0 = time.perf_counter()
-            for _ in range(5):
-                s.step(s.dt)
-            best[m] = min(best[m], (time.perf_counter() - t0) / 5)
+    best = best_step_times(sims, blocks=3)
     for m in methods:
         print(f"{m}: {best[m] * 1e3:.1f} ms/step, {sims[m].n / best[m]:.3g} particle-steps/s, "
               f"ratio {best[m] / best[methods[0]]:.2f}")

@@ -97,9 +97,7 @@ class CellGrid:
     @ti.kernel
     def _bin(self, xs: ti.template(), n: ti.i32, cell: ti.template(), count: ti.template(),
              start: ti.template(), order: ti.template()):
-        ncells = 1
-        for d in ti.static(range(self.dim)):
-            ncells *= self.ncell[None][d]
+        ncells = self._ncells()
         for c in range(ncells):
             count[c] = 0
         for i in range(n):
@@ -154,14 +152,12 @@ class CellGrid:
         a large-h particle searches far enough for it (docs/performance.md §2a). Integer work only, so runs
         stay bitwise deterministic; the candidate set may be larger than the neighbours, never smaller."""
         k_max = self._own_reach(reals, ghosts, n_ghosts, float(support))
-        radii = [min(2 ** lev, k_max) for lev in range(self.MAX_LEVELS)]
-        radii[-1] = max(radii[-1], k_max)
-        for lev, rad in enumerate(radii):
+        for lev in range(self.MAX_LEVELS):
             lo = 0 if lev == 0 else 2 ** (lev - 1)
-            hi = k_max if lev == self.MAX_LEVELS - 1 else 2 ** lev
             if lo >= k_max:
                 break
-            self._dilate(lo, hi, rad)
+            hi = k_max if lev == self.MAX_LEVELS - 1 else min(2 ** lev, k_max)
+            self._dilate(lo, hi, hi)  # the cells of own reach in (lo, hi], filtered with radius hi
 
     @ti.kernel
     def _own_reach(self, reals: ti.template(), ghosts: ti.template(), n_ghosts: ti.i32, support: float) -> ti.i32:

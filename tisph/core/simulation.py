@@ -66,7 +66,7 @@ class Simulation:
         self.t, self.steps, self.dt = 0.0, 0, None
         self.wall_crossings = 0  # particles reflected at a wall so far (walls.py, "Crossing")
         self.n_ghosts = 0
-        self._radius = None
+        self._grid_key = None  # (largest support, cell width) the grid was last set for
         self._prime()
 
     # ------------------------------------------------------------------ neighbours and passes
@@ -74,9 +74,9 @@ class Simulation:
         radius = self.kernel.support * self.h_max
         # adaptive h: cells sized for the smallest support, each searching as far as its cell needs
         width = self.kernel.support * self.h_min / self.grid.reach if self.variable_reach else None
-        if (radius, width) != self._radius:
+        if (radius, width) != self._grid_key:
             self.grid.set_support(radius, width)
-            self._radius = (radius, width)
+            self._grid_key = (radius, width)
         self.grid.sort_reals(self.reals)
         n = self.walls.generate(self.reals, self.ghosts, radius)
         if n > self.ghosts.capacity:  # grow and retry: never drop a ghost
