@@ -173,16 +173,18 @@ def test_early_time_diagonal_is_the_planar_riemann_problem(early):
     assert abs(p_plateau - 0.337765) / 0.337765 < 0.03
 
 
-def test_mass_exact_energy_within_integrator_error(early):
+def test_mass_and_energy_exact(early):
     cfg, sim, e0 = early
     e1 = sim.totals()
-    # Given the sealed box (walls do no work), Then mass is exact (particles carry it) and the total energy
-    # changes only by the time integrator's error: second order, measured ~1e-6 relative at CFL 0.3 (bound
-    # 1e-4); riemann conserves energy exactly in semi-discrete form (physics.md §5)
+    # Given the sealed box (walls at rest do no work), Then mass is exact (particles carry it) and the total
+    # energy is exact to round-off: riemann exchanges total energy pairwise (physics.md §5) and the kicks
+    # give each particle's thermal energy its share minus its kinetic change (physics.md §9a), for any dt
+    # (the kick without that step drifted 1e-6 at CFL 0.3). Bound: 1e-12, round-off of ~200 steps of sums
+    # over 1700 particles is ~1e-14.
     assert e1["mass"] == e0["mass"]
     drift = abs(e1["energy"] - e0["energy"]) / e0["energy"]
     print(f"energy drift to t = 0.05: {drift:.2e}")
-    assert drift < 1e-4
+    assert drift < 1e-12
 
 
 def tisph(*args):

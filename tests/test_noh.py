@@ -69,9 +69,9 @@ def test_error_norms_of_the_exact_solution():
 # ---------------------------------------------------------------- open boundaries
 def _outflow(n=12, box=1.0):
     """A warm square of n^2 particles on [-1, 1]^2 streaming outwards at unit speed, in an open box
-    [-box, box]^2 (p = 1: pressure forces do work as it expands); CFL 0.1, so that the integrator's energy
-    error (measured 4.5e-4 at CFL 0.3, 1.4e-4 at 0.15, 3.8e-5 at 0.075 over t ~ 0.8) is small."""
-    cfg = SCENE.resolve([("n", n), ("p0", 1.0), ("t_end", 0.2), ("cfl", 0.1)])
+    [-box, box]^2 (p = 1: pressure forces do work as it expands), at the scene's CFL 0.3 (the total energy is
+    exact in time, physics.md §9a; before, the integrator's error was 4.5e-4 at CFL 0.3 over t ~ 0.8)."""
+    cfg = SCENE.resolve([("n", n), ("p0", 1.0), ("t_end", 0.2)])
     import dataclasses
     cfg = dataclasses.replace(cfg, box_lo=(-box, -box), box_hi=(box, box))
     init = SCENE.initial_state(cfg)
@@ -93,10 +93,11 @@ def test_a_particle_that_leaves_an_open_box_is_kept(cpu64):
     assert out.sum() > 40 and np.abs(st["x"]).max() > 1.2
     assert len(st["m"]) == sim.n == len(init.m) and np.array_equal(np.sort(st["ident"]), np.arange(sim.n))
     assert SCENE.hook("error_norms")(cfg, st)["escaped"] == out.sum()
-    # mass is exact and the total energy holds to the integrator's error (no wall does work)
+    # mass is exact and the total energy exact to round-off (no wall does work; physics.md §9a; bound 1e-12)
     e1 = sim.totals()
     assert e1["mass"] == e0["mass"]
-    assert abs(e1["energy"] / e0["energy"] - 1.0) < 1e-4
+    print(f"energy drift {abs(e1['energy'] / e0['energy'] - 1.0):.2e}")
+    assert abs(e1["energy"] / e0["energy"] - 1.0) < 1e-12
     np.testing.assert_allclose(e1["momentum"], 0.0, atol=1e-12)
     # and the neighbour sums equal those of a box that holds every particle (the grid clamps the escaped
     # ones into its edge cells: exact, only slower): same densities to round-off

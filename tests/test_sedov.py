@@ -74,14 +74,17 @@ def test_3d_shock_radius_at_small_n(cpu64):
     the shock at R = 0.347 is ~8 particle spacings out. Measured: shock_radius_error +0.039 (axis +0.051,
     diagonal +0.042); the error falls as the front spans more spacings (n = 24, t = 0.02: +0.110; n = 30:
     +0.059 at t = 0.02, +0.017 at t = 0.05). With Z = rho c (`impedance=acoustic`) the radius came out at
-    -0.022 at t = 0.02 only because jets along the lattice diagonals (+0.71 there) offset a lagging axis."""
+    -0.022 at t = 0.02 only because jets along the lattice diagonals (+0.71 there) offset a lagging axis.
+    The total energy is exact to round-off (physics.md §9a; the kicks without the work step lost 8e-4 of E at
+    47^3, most of it in the first steps while the blast spans a few particles)."""
     from tisph.core.simulation import Simulation
     cfg = SCENE.resolve([("geometry", "spherical"), ("n", 24), ("t_end", 0.05)])
     sim = Simulation(cfg, SCENE.initial_state(cfg), method="riemann")
     sim.run(0.05)
     norms = SCENE.hook("error_norms")(cfg, sim.state())
-    print({k: round(v, 4) for k, v in norms.items()})
+    print({k: round(v, 4) for k, v in norms.items()}, norms["energy_error"])
     assert abs(norms["shock_radius_error"]) < 0.10
+    assert abs(norms["energy_error"]) < 1e-12
 
 
 def test_two_steps_through_the_cli(capsys, tmp_path):

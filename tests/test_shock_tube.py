@@ -56,9 +56,10 @@ def test_conservation_in_the_closed_tube(tube):
         assert e1["mass"] == e0["mass"]
         expected = (1.0 - 0.1795) * sim.t
         assert abs(e1["momentum"][0] - expected) < 1e-3 * expected
-        # and total energy changes only by the integrator's error: second order in dt, measured ~1e-6
-        # relative at CFL 0.3 (bound 1e-4)
-        assert abs(e1["energy"] - e0["energy"]) / e0["energy"] < 1e-4
+        # and total energy is exact to round-off (walls at rest do no work; pairwise exchange of total energy
+        # and the energy-exact kicks, physics.md §9a; the kick without it drifted ~5e-7 at CFL 0.3): bound 1e-12
+        print(f"{m}: energy drift {abs(e1['energy'] - e0['energy']) / e0['energy']:.2e}")
+        assert abs(e1["energy"] - e0["energy"]) / e0["energy"] < 1e-12
 
 
 @pytest.mark.parametrize("layout,n_left,m", [("equal_mass", 800, 0.00075), ("equal_spacing", 500, 0.0012),

@@ -37,8 +37,9 @@ def test_riemann_completes_with_a_positive_state(riemann_runs, problem):
     # particles next to the jump at t ~ 3e-4 in sod and 9e-4 in strong-shock; far above it in 123),
     p_exact_min = dict(sod=0.1, strong_shock=0.01, wc_blast=0.01).get(problem.replace("-", "_"), 0.00189)
     assert row["min_p"] > 0.9 * p_exact_min
-    # and total energy holds to the integrator's error (walls at rest do no work; measured <= 2e-5; bound 1e-3)
-    assert row["energy_drift"] < 1e-3
+    # and total energy is exact to round-off (walls at rest do no work; physics.md §9a: the kicks without it
+    # drifted up to 2e-5 here; bound 1e-12)
+    assert row["energy_drift"] < 1e-12
 
 
 def acoustic_star_pressure_across(cfg, st, x0):

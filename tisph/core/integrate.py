@@ -5,6 +5,14 @@ Springel 2005 for the KDK form):
   v_half = v^n + dt/2 a^n,  u_half = u^n + dt/2 du^n,   x^{n+1} = x^n + dt v_half
   predicted v* = v^n + dt a^n, u* = u^n + dt du^n  ->  forces a^{n+1}, du^{n+1} at (x^{n+1}, v*, u*)
   v^{n+1} = v_half + dt/2 a^{n+1},  u^{n+1} = u_half + dt/2 du^{n+1}
+with one change that makes the total energy exact in time (physics.md §9a): every method's rates satisfy
+sum_i m_i (du_i + a_i.v_i) = 0 at the velocities v_i they were evaluated with (the pairwise exchange of total
+energy, e.g. Inutsuka 2002 eq. 44's p* v* flux), so each kick gives particle i the thermal energy
+  dt/2 (du_i + a_i.v_i  -  a_i.vbar_i),   vbar_i = the mean of its velocities before and after that kick:
+its share of the pairwise total-energy flux minus the kinetic energy the kick gave it. The kicks' kinetic and
+thermal changes then cancel in the sum to round-off for any dt (the compatible energy update of Caramana et
+al. 1998, JCP 146, 227, per particle); the change to u is O(dt^2 a^2) a step, so the scheme stays second
+order. `w_i = a_i.v_i` at the evaluation velocity is stored by the force's kick for the next half kick.
 Time step (physics.md §9, Monaghan 1997): dt = C_cfl min_i h_i / max_j v_sig,ij.
 """
 import taichi as ti
@@ -21,7 +29,8 @@ class Leapfrog:
         crossed = 0
         for i in range(r.n):
             r.v_half[i] = r.v[i] + 0.5 * dt * r.a[i]
-            r.u_half[i] = r.u[i] + 0.5 * dt * r.du[i]
+            vbar = 0.5 * (r.v[i] + r.v_half[i])
+            r.u_half[i] = r.u[i] + 0.5 * dt * (r.du[i] + r.w[i] - r.a[i].dot(vbar))
             r.x[i] = r.x[i] + dt * r.v_half[i]
             r.v[i] = r.v[i] + dt * r.a[i]      # predictor: the velocity the force pass sees
             r.u[i] = r.u[i] + dt * r.du[i]
@@ -33,11 +42,20 @@ class Leapfrog:
         """Second half kick; then the failure check (failure.py); returns the first bad index or -1."""
         bad = r.n
         for i in range(r.n):
-            r.v[i] = r.v_half[i] + 0.5 * dt * r.a[i]
-            r.u[i] = r.u_half[i] + 0.5 * dt * r.du[i]
+            r.w[i] = r.a[i].dot(r.v[i])  # r.v: the predicted velocity the force pass saw
+            v_new = r.v_half[i] + 0.5 * dt * r.a[i]
+            vbar = 0.5 * (r.v_half[i] + v_new)
+            r.v[i] = v_new
+            r.u[i] = r.u_half[i] + 0.5 * dt * (r.du[i] + r.w[i] - r.a[i].dot(vbar))
             if check.is_bad(r, i):
                 ti.atomic_min(bad, i)
         return -1 if bad == r.n else bad
+
+    @ti.kernel
+    def store_work(self, r: ti.template()):
+        """w_i = a_i.v_i after a force pass at v (the first one; later ones: `kick` stores it)."""
+        for i in range(r.n):
+            r.w[i] = r.a[i].dot(r.v[i])
 
     @ti.func
     def cfl_dt_i(self, r: ti.template(), i, cfl):

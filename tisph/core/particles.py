@@ -34,6 +34,7 @@ class RealParticles:
         self.h = ti.field(float)  # smoothing length
         self.a = _vec(dim)        # dv/dt from the last force pass
         self.du = ti.field(float)     # du/dt from the last force pass
+        self.w = ti.field(float)      # a.v at the velocity of the last force pass (integrate.py, energy-exact kicks)
         self.v_half = _vec(dim)   # half-kicked velocity between kick-drift and kick
         self.u_half = ti.field(float)  # half-kicked energy
         self.ident = ti.field(ti.i32)  # the particle's index in the scene's initial state
@@ -41,7 +42,7 @@ class RealParticles:
         self.p = ti.field(float)      # pressure, eq. (19)
         self.c = ti.field(float)      # sound speed
         self.vsig = ti.field(float)   # max_j signal velocity v_sig,ij (physics.md §9)
-        self.permuted = [self.x, self.v, self.u, self.m, self.h, self.a, self.du, self.v_half, self.u_half,
+        self.permuted = [self.x, self.v, self.u, self.m, self.h, self.a, self.du, self.w, self.v_half, self.u_half,
                          self.ident]
         self.scratch = [_vec(dim) if isinstance(f, ti.MatrixField) else ti.field(ti.i32 if f is self.ident
                                                                                   else float)
@@ -66,7 +67,7 @@ class RealParticles:
             for f in ti.static(range(len(self.permuted))):
                 self.permuted[f][k] = self.scratch[f][k]
 
-    def load(self, *, x, v, m, u, h, ident=None, a=None, du=None):
+    def load(self, *, x, v, m, u, h, ident=None, a=None, du=None, w=None):
         n, dim = self.n, self.dim
         self.x.from_numpy(np.asarray(x, dtype=np_float()).reshape(n, dim))
         self.v.from_numpy(np.asarray(v, dtype=np_float()).reshape(n, dim))
@@ -76,6 +77,7 @@ class RealParticles:
         self.ident.from_numpy(np.arange(n, dtype=np.int32) if ident is None else np.asarray(ident, np.int32))
         self.a.from_numpy(np.zeros((n, dim), np_float()) if a is None else np.asarray(a, np_float()).reshape(n, dim))
         self.du.from_numpy(np.zeros(n, np_float()) if du is None else np.asarray(du, np_float()).reshape(n))
+        self.w.from_numpy(np.zeros(n, np_float()) if w is None else np.asarray(w, np_float()).reshape(n))
 
     def to_numpy(self, names=("x", "v", "m", "u", "h", "rho", "p", "c", "a", "du", "ident")):
         """Copies of the named fields, in the current (cell) memory order."""

@@ -117,6 +117,7 @@ class Simulation:
     def _prime(self):
         self._neighbours()
         self._evaluate()
+        self.integrator.store_work(self.reals)
         self._raise_if_failed()
         self._after_forces()
 
@@ -184,7 +185,7 @@ class Simulation:
 
     def snapshot(self):
         """Everything needed to restart bitwise: the evolved fields in memory order, t, step and dt."""
-        d = self.reals.to_numpy(("x", "v", "m", "u", "h", "a", "du", "ident", "rho"))
+        d = self.reals.to_numpy(("x", "v", "m", "u", "h", "a", "du", "w", "ident", "rho"))
         d.update(t=self.t, step=self.steps, dt=self.dt, h_max=self.h_max, method=self.method_name)
         for key, sums in self._sums().items():  # exact sums: their units are state (core/sums.py)
             if sums.units is not None:
@@ -199,7 +200,7 @@ class Simulation:
 
     def restore(self, snap):
         self.reals.load(x=snap["x"], v=snap["v"], m=snap["m"], u=snap["u"], h=snap["h"], ident=snap["ident"],
-                        a=snap["a"], du=snap["du"])
+                        a=snap["a"], du=snap["du"], w=snap["w"])
         # the summation density of the snapshot: the next step recomputes it first, but the state (p for
         # diagnostics) between restore and that step must be the snapshot's
         self.reals.rho.from_numpy(np.asarray(snap["rho"], dtype=np_float()).reshape(self.n))

@@ -20,7 +20,7 @@ import numpy as np
 
 from ..errors import ConfigError, OutputError
 
-SNAPSHOT_KEYS = ("x", "v", "m", "u", "h", "a", "du", "ident", "t", "step", "dt", "h_max", "method")
+SNAPSHOT_KEYS = ("x", "v", "m", "u", "h", "a", "du", "w", "ident", "t", "step", "dt", "h_max", "method")
 
 
 def package_versions():
