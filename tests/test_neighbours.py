@@ -92,14 +92,19 @@ def test_sort_is_cell_order_and_deterministic(cpu64):
     assert np.all(np.diff(cells) >= 0)
 
 
-@pytest.mark.parametrize("dim,n_side", [(2, 32), (3, 8)])  # 1D keeps the fixed reach (Simulation)
+@pytest.mark.parametrize("dim,n_side,serial", [(1, 400, True), (2, 32, True), (2, 32, False), (3, 8, True),
+                                               (3, 8, False)])
 @pytest.mark.parametrize("walls", [False, True])
-def test_variable_reach_equals_brute_force(cpu64, dim, n_side, walls):
-    # Given adaptive h (the grid's cells follow the smallest support and each cell searches its own reach)
+def test_variable_reach_equals_brute_force(cpu64, monkeypatch, dim, n_side, serial, walls):
+    # Given adaptive h (the grid's cells follow the smallest support and each cell searches its own reach),
+    # its light loops serial in one launch (small N, core/loops.py) or parallel, one launch per reach level,
     # and smoothing lengths spread over 6x: 0.5-1.5 x 1.3 dx, and 2-3x in the slab x < 0.2 (a hot core),
     import dataclasses
+    import tisph.core.simulation as simulation
+    monkeypatch.setattr(simulation, "light_serial", lambda n: serial)
     cfg, state = random_box_state(dim, n_side, seed=10 + dim, walls=walls)
     sim = Simulation(dataclasses.replace(cfg, h_mode="adaptive"), state)
+    assert sim.grid.serial == serial
     rng = np.random.default_rng(dim)
     dx = 1.0 / n_side
     h = 1.3 * dx * rng.uniform(0.5, 1.5, sim.n)
@@ -123,3 +128,22 @@ def test_variable_reach_equals_brute_force(cpu64, dim, n_side, walls):
     assert dim == 3 or reach.min() < k_global
     assert np.array_equal(probe.count.to_numpy(), cnt)
     assert np.allclose(probe.xsum.to_numpy(), xs, rtol=0, atol=1e-12 * max(1.0, np.abs(xs).max()))
+
+
+@pytest.mark.parametrize("dim,h_mode", [(1, "adaptive"), (2, "adaptive"), (2, "constant")])
+def test_serial_light_loops_change_no_bit(cpu64, monkeypatch, dim, h_mode):
+    # Given the same walled random state stepped with the light loops serial (small N on the CPU,
+    # core/loops.py) and parallel,
+    import dataclasses
+    import tisph.core.simulation as simulation
+    out = {}
+    for serial in (True, False):
+        monkeypatch.setattr(simulation, "light_serial", lambda n: serial)
+        cfg, state = random_box_state(dim, 400 if dim == 1 else 20, seed=3, walls=True)
+        sim = Simulation(dataclasses.replace(cfg, h_mode=h_mode), state)
+        for _ in range(5):
+            sim.step(sim.dt)
+        out[serial] = sim.state()
+    # Then every field is equal bit for bit (no float reduction in either: the time step is an exact min)
+    for key in ("x", "v", "u", "rho", "h", "ident"):
+        assert np.array_equal(out[True][key], out[False][key]), key

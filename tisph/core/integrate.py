@@ -22,11 +22,15 @@ import taichi as ti
 class Leapfrog:
     name = "kdk"
 
+    def __init__(self, serial=False):
+        self.serial = serial  # light loops serial at small N (core/loops.py)
+
     @ti.kernel
     def kick_drift(self, r: ti.template(), walls: ti.template(), dt: float) -> ti.i32:
         """Half kick, drift, predictor; then walls.reflect_i (walls.py "Crossing"). Returns the number of
         particles that crossed a wall. One kernel: launches cost ~0.15 ms each at small N."""
         crossed = 0
+        ti.loop_config(serialize=self.serial)
         for i in range(r.n):
             r.v_half[i] = r.v[i] + 0.5 * dt * r.a[i]
             vbar = 0.5 * (r.v[i] + r.v_half[i])
@@ -41,6 +45,7 @@ class Leapfrog:
     def kick(self, r: ti.template(), check: ti.template(), dt: float) -> ti.i32:
         """Second half kick; then the failure check (failure.py); returns the first bad index or -1."""
         bad = r.n
+        ti.loop_config(serialize=self.serial)
         for i in range(r.n):
             r.w[i] = r.a[i].dot(r.v[i])  # r.v: the predicted velocity the force pass saw
             v_new = r.v_half[i] + 0.5 * dt * r.a[i]
@@ -54,6 +59,7 @@ class Leapfrog:
     @ti.kernel
     def store_work(self, r: ti.template()):
         """w_i = a_i.v_i after a force pass at v (the first one; later ones: `kick` stores it)."""
+        ti.loop_config(serialize=self.serial)
         for i in range(r.n):
             r.w[i] = r.a[i].dot(r.v[i])
 

@@ -23,9 +23,11 @@ import taichi as ti
 class CellGrid:
     REACH = 2  # cells per support radius: the search covers +-REACH cells per axis (see set_support)
 
-    def __init__(self, box, n_real, max_cells, reach=None, variable_reach=False):
+    def __init__(self, box, n_real, max_cells, reach=None, variable_reach=False, serial=False):
         """Cells over `box` (a core.box.Box) plus one support beyond it, for n_real particles; `variable_reach`:
-        each cell searches its own number of cells (adaptive h, see update_reach)."""
+        each cell searches its own number of cells (adaptive h, see update_reach); `serial`: the binning's
+        light loops run serially (small N on the CPU, core/loops.py)."""
+        self.serial = serial
         self.reach = int(reach if reach is not None else self.REACH)
         self.dim = dim = box.dim
         self.box_lo = np.asarray(box.lo, float)
@@ -98,8 +100,10 @@ class CellGrid:
     def _bin(self, xs: ti.template(), n: ti.i32, cell: ti.template(), count: ti.template(),
              start: ti.template(), order: ti.template()):
         ncells = self._ncells()
+        ti.loop_config(serialize=self.serial)
         for c in range(ncells):
             count[c] = 0
+        ti.loop_config(serialize=self.serial)
         for i in range(n):
             c = self.flat(self.cell_coords(xs[i]))
             cell[i] = c
@@ -110,6 +114,7 @@ class CellGrid:
                 start[0] = 0
             else:
                 start[c] = start[c - 1] + count[c - 1]
+        ti.loop_config(serialize=self.serial)
         for c in range(ncells):
             count[c] = 0
         ti.loop_config(serialize=True)
@@ -130,9 +135,11 @@ class CellGrid:
 
     @ti.kernel
     def _gather_ghosts(self, g: ti.template(), n: ti.i32):
+        ti.loop_config(serialize=self.serial)
         for k in range(n):
             g.src_tmp[k] = g.src[g.order[k]]
             g.flip_tmp[k] = g.flip[g.order[k]]
+        ti.loop_config(serialize=self.serial)
         for k in range(n):
             g.src[k] = g.src_tmp[k]
             g.flip[k] = g.flip_tmp[k]
@@ -150,20 +157,43 @@ class CellGrid:
         2^l, separable per axis; the last level takes every larger k with the largest k as radius). So the
         candidates follow the local h: a dense particle next to dense ones searches few cells, one next to
         a large-h particle searches far enough for it (docs/performance.md §2a). Integer work only, so runs
-        stay bitwise deterministic; the candidate set may be larger than the neighbours, never smaller."""
+        stay bitwise deterministic; the candidate set may be larger than the neighbours, never smaller.
+        Serial (small N, core/loops.py): one launch for all of it; otherwise one per level (parallel loops)."""
+        if self.serial:
+            self._reach_serial(reals, ghosts, n_ghosts, float(support))
+            return
         k_max = self._own_reach(reals, ghosts, n_ghosts, float(support))
         for lev in range(self.MAX_LEVELS):
-            lo = 0 if lev == 0 else 2 ** (lev - 1)
+            lo, hi = self._level(lev, k_max)
             if lo >= k_max:
                 break
-            hi = k_max if lev == self.MAX_LEVELS - 1 else min(2 ** lev, k_max)
             self._dilate(lo, hi, hi)  # the cells of own reach in (lo, hi], filtered with radius hi
+
+    def _level(self, lev, k_max):
+        """(lo, hi) of reach level `lev`: own reach in (lo, hi], the last level open-ended up to k_max."""
+        lo = 0 if lev == 0 else 2 ** (lev - 1)
+        hi = k_max if lev == self.MAX_LEVELS - 1 else min(2 ** lev, k_max)
+        return lo, hi
+
+    @ti.kernel
+    def _reach_serial(self, reals: ti.template(), ghosts: ti.template(), n_ghosts: ti.i32, support: float):
+        k_max = self._own_reach_loop(reals, ghosts, n_ghosts, support)
+        for lev in ti.static(range(self.MAX_LEVELS)):
+            lo = ti.static(0 if lev == 0 else 2 ** (lev - 1))
+            if lo < k_max:
+                hi = k_max if ti.static(lev == self.MAX_LEVELS - 1) else ti.min(2 ** lev, k_max)
+                self._dilate_loops(lo, hi, hi)
 
     @ti.kernel
     def _own_reach(self, reals: ti.template(), ghosts: ti.template(), n_ghosts: ti.i32, support: float) -> ti.i32:
+        return self._own_reach_loop(reals, ghosts, n_ghosts, support)
+
+    @ti.func
+    def _own_reach_loop(self, reals: ti.template(), ghosts: ti.template(), n_ghosts: ti.i32, support: float):
         ncells = self._ncells()
         scale = support * self.inv_width[None] * (1.0 + 1e-9)  # a hair up: ceil never rounds a reach down
         k_max = 0
+        ti.loop_config(serialize=self.serial)
         for c in range(ncells):
             hm = 0.0
             for j in range(self.start[c], self.start[c + 1]):
@@ -178,14 +208,20 @@ class CellGrid:
 
     @ti.kernel
     def _dilate(self, lo: ti.i32, hi: ti.i32, rad: ti.i32):
+        self._dilate_loops(lo, hi, rad)
+
+    @ti.func
+    def _dilate_loops(self, lo, hi, rad):
         """reach_of = max(reach_of, box max-filter of radius rad of the cells whose own reach is in (lo, hi])."""
         ncells = self._ncells()
+        ti.loop_config(serialize=self.serial)
         for c in range(ncells):
             k = self.cell_k[c]
             self._tmp[0][c] = ti.select((k > lo) & (k <= hi), k, 0)
         for a in ti.static(range(self.dim)):  # _tmp[0] -> _tmp[1] -> _tmp[0] ...
             fr = ti.static(self._tmp[a % 2])
             to = ti.static(self._tmp[(a + 1) % 2])
+            ti.loop_config(serialize=self.serial)
             for c in range(ncells):
                 cc = self.unflat(c)
                 m = 0
@@ -195,6 +231,7 @@ class CellGrid:
                     m = ti.max(m, fr[self.flat(e)])
                 to[c] = m
         res = ti.static(self._tmp[self.dim % 2])
+        ti.loop_config(serialize=self.serial)
         for c in range(ncells):
             self.reach_of[c] = ti.max(self.reach_of[c], res[c])
 

@@ -24,9 +24,11 @@ class RealParticles:
     into cell order every step with one generic kernel (no hand-kept copy list per field)."""
     is_ghost = False
 
-    def __init__(self, dim, n, extra=None):
-        """`extra`: name -> Taichi type of the method's pair fields (methods/base.py `pair_fields`)."""
+    def __init__(self, dim, n, extra=None, serial=False):
+        """`extra`: name -> Taichi type of the method's pair fields (methods/base.py `pair_fields`); `serial`:
+        the gather runs serially (small N on the CPU, core/loops.py)."""
         self.dim, self.n = dim, n
+        self.serial = serial
         self.x = _vec(dim)        # position
         self.v = _vec(dim)        # velocity at the force evaluation (predicted, physics.md §9 scheme)
         self.u = ti.field(float)  # specific internal energy at the force evaluation
@@ -59,10 +61,12 @@ class RealParticles:
     @ti.kernel
     def gather(self, order: ti.template()):
         """Apply the permutation: field[k] <- field[order[k]] for every permuted field (via scratch)."""
+        ti.loop_config(serialize=self.serial)
         for k in range(self.n):
             src = order[k]
             for f in ti.static(range(len(self.permuted))):
                 self.scratch[f][k] = self.permuted[f][src]
+        ti.loop_config(serialize=self.serial)
         for k in range(self.n):
             for f in ti.static(range(len(self.permuted))):
                 self.permuted[f][k] = self.scratch[f][k]

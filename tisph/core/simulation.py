@@ -13,6 +13,7 @@ from .box import Box
 from .gradients import GradientPass
 from .failure import FailureCheck
 from .integrate import Leapfrog
+from .loops import light_serial
 from ..physics.kernels import make_kernel
 from ..physics.methods import make_method
 from .neighbours import CellGrid, max_cells_for
@@ -33,8 +34,9 @@ class Simulation:
                                   impedance=cfg.impedance)
         st = initial.validated(cfg, self.eos)
         self.n = len(st["m"])
+        self.serial = light_serial(self.n)  # light loops serial at small N on the CPU (core/loops.py)
         self.extra = self.method.pair_fields()  # the method's per-particle pair fields (gradients), if any
-        self.reals = RealParticles(cfg.dim, self.n, self.extra)
+        self.reals = RealParticles(cfg.dim, self.n, self.extra, serial=self.serial)
         self.reals.load(x=st["x"], v=st["v"], m=st["m"], u=st["u"], h=st["h"])
         self.adaptive = cfg.h_mode == "adaptive"
         self.h_max = float(st["h"].max())
@@ -46,11 +48,12 @@ class Simulation:
         r_small = self.kernel.support * float(st["h"].min()) * (0.5 if self.adaptive else 1.0)
         self.box = Box.of(cfg)
         need = max_cells_for(self.box, r_small)
-        # variable reach (per-cell search range, neighbours.update_reach) for adaptive h in 2D and 3D; 1D is
-        # launch-bound (its few candidates per row cost less than the extra launches of update_reach)
-        self.variable_reach = self.adaptive and cfg.dim >= 2
-        self.grid = CellGrid(self.box, self.n, min(need, 4 * self.n + 4096), variable_reach=self.variable_reach)
-        self.walls = MirrorWalls(self.box)
+        # variable reach (per-cell search range, neighbours.update_reach) for adaptive h, in every dimension (1D
+        # too since its light loops run serially in one launch: Sod 1000 riemann 6.2 -> 3.4 s, core/loops.py)
+        self.variable_reach = self.adaptive
+        self.grid = CellGrid(self.box, self.n, min(need, 4 * self.n + 4096), variable_reach=self.variable_reach,
+                             serial=self.serial)
+        self.walls = MirrorWalls(self.box, serial=self.serial)
         self.exact_sums = cfg.sums == "exact"  # order-independent neighbour sums (core/sums.py)
         self.passes = Passes(dim=cfg.dim, kernel=self.kernel, eos=self.eos, method=self.method,
                              grid=self.grid, adaptive_h=self.adaptive, eta_h=cfg.eta_h,
@@ -58,7 +61,7 @@ class Simulation:
         self.gradients = (GradientPass(dim=cfg.dim, kernel=self.kernel, grid=self.grid, exact_sums=self.exact_sums)
                           if self.method.needs_gradients else None)
         self.gradient_fallbacks = 0  # particles that used the plain SPH gradient (core/gradients.py), summed
-        self.integrator = Leapfrog()
+        self.integrator = Leapfrog(serial=self.serial)
         self.check = FailureCheck(self.box)
         self.ghosts = GhostParticles(cfg.dim, 64, self.extra)  # grown (and retried) by _neighbours if too small
         self._pair_counts = ti.field(ti.i32, shape=self.n)  # count_pairs' output: one field, one compilation

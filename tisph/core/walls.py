@@ -23,8 +23,10 @@ import taichi as ti
 
 @ti.data_oriented
 class MirrorWalls:
-    def __init__(self, box):
+    def __init__(self, box, serial=False):
+        """`serial`: the ghost-copy loops run serially (small N on the CPU, core/loops.py)."""
         dim = box.dim
+        self.serial = serial
         self.dim, self.lo, self.hi, self.walls = dim, list(box.lo), list(box.hi), box.walls
         self.codes = [code for code in itertools.product((0, 1, 2), repeat=dim)
                       if any(code) and all(self.walls[d] or code[d] == 0 for d in range(dim))]
@@ -99,6 +101,7 @@ class MirrorWalls:
     @ti.kernel
     def fill_geometry(self, reals: ti.template(), ghosts: ti.template(), n: ti.i32):
         """What the density pass reads of a ghost: position, mass, smoothing length."""
+        ti.loop_config(serialize=self.serial)
         for k in range(n):
             i = ghosts.src[k]
             ghosts.x[k] = self.mirror(reals.x[i], ghosts.flip[k])
@@ -110,6 +113,7 @@ class MirrorWalls:
         """The gradient pass's fields of a ghost (core/gradients.py), mirrored: with R = diag(+-1) the
         reflection, p_g(y) = p(R y) gives grad p_g = R grad p, and v_g(y) = R v(R y) gives
         grad v_g = R (grad v) R."""
+        ti.loop_config(serialize=self.serial)
         for k in range(n):
             i = ghosts.src[k]
             s = ti.Vector([ti.select(ghosts.flip[k][d] != 0, -1.0, 1.0) for d in ti.static(range(self.dim))])
@@ -123,6 +127,7 @@ class MirrorWalls:
     @ti.kernel
     def fill_state(self, reals: ti.template(), ghosts: ti.template(), n: ti.i32):
         """What the force pass reads of a ghost: the source's velocity (normal reversed), rho, p, c, h."""
+        ti.loop_config(serialize=self.serial)
         for k in range(n):
             i = ghosts.src[k]
             ghosts.v[k] = self.reflect_velocity(reals.v[i], ghosts.flip[k])
