@@ -114,7 +114,8 @@ class FrameSink:
         self._interp_key = interp_key(cfg, res)
         self.res = self._interp_key[2]
         self._make_interp, self.interp = make_interp, None
-        self.renderer = make_frame_renderer(renderer_key(cfg, renderer_name))
+        # one renderer per field: a renderer keeps its axes and colour bar while the levels do (render/mpl.py)
+        self.renderers = {name: make_frame_renderer(renderer_key(cfg, renderer_name)) for name, _, _ in FIELDS}
         self.ranges = {key: parse_floats(cfg.options[opt], opt) if opt in cfg.options else None
                        for _, key, opt in FIELDS}
         self.still_times = parse_floats(cfg.options.get("stills", ""), "stills")
@@ -173,7 +174,7 @@ class FrameSink:
         for name, key, _ in FIELDS:
             img = self.interp.interpolate(st["x"], st["m"], st["rho"], st["h"], st[key], normalise=True)
             lim = self.ranges[key] or (float(np.nanmin(img)), float(np.nanmax(img)))
-            rgb = self.renderer.render(img, title=f"{method}: {name}, t = {t:.3f}", vmin=lim[0], vmax=lim[1],
+            rgb = self.renderers[name].render(img, title=f"{method}: {name}, t = {t:.3f}", vmin=lim[0], vmax=lim[1],
                                        label=name)
             self._video(name, rgb)
             images[key] = img

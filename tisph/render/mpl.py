@@ -47,17 +47,21 @@ def contour_levels(levels, vmin, vmax):
     return np.asarray(levels, float)
 
 
-def _contours(ax, image, box_lo, box_hi, levels, cmap, lines):
-    """Filled contours (values past the limits take the end colours) and thin contour lines."""
+def _contours(ax, image, box_lo, box_hi, levels, cmap, lines, drawn=None):
+    """Filled contours (values past the limits take the end colours) and thin contour lines. `drawn`, if
+    given, is a list that receives the artists (so that a frame renderer can remove them for the next frame)."""
     xs, ys, img = _fill_box(image, box_lo, box_hi)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # "no contour levels were found" for a flat field is not an error
         cs = ax.contourf(xs, ys, img, levels=levels, cmap=cmap, extend="both")
+        artists = [cs]
         if lines and len(levels) > 2:
-            ax.contour(xs, ys, img, levels=levels[1:-1], colors="k", linewidths=0.4, alpha=0.6)
+            artists.append(ax.contour(xs, ys, img, levels=levels[1:-1], colors="k", linewidths=0.4, alpha=0.6))
     ax.set_xlim(box_lo[0], box_hi[0])
     ax.set_ylim(box_lo[1], box_hi[1])
     ax.set_aspect("equal")
+    if drawn is not None:
+        drawn.extend(artists)
     return cs
 
 
@@ -79,6 +83,10 @@ class MplContourRenderer:
         self.fig = Figure(figsize=(w / dpi, h / dpi), dpi=dpi)
         self.canvas = FigureCanvasAgg(self.fig)
         self.ax, self.cax = self._layout(w, h)
+        # what stays from frame to frame while the levels and the label do: axes, ticks, colour bar, title;
+        # a frame then only replaces its contour sets (2x faster than clearing: the ticks are rebuilt on a
+        # clear, ~55 ms of a 110 ms frame); the pixels are the same either way (tests/test_render.py)
+        self._kept, self._drawn, self._title = None, [], None
 
     def _layout(self, w, h):
         """Fixed axes rectangles (figure fractions), identical for every frame."""
@@ -97,11 +105,21 @@ class MplContourRenderer:
         if image.ndim != 2:
             raise TisphError(f"the contour renderer needs a 2D image, got shape {image.shape}")
         levels = contour_levels(self.levels, vmin, vmax)
-        self.ax.clear()
-        self.cax.clear()
-        cs = _contours(self.ax, image, self.box_lo, self.box_hi, levels, self.cmap, self.lines)
-        self.fig.colorbar(cs, cax=self.cax, label=label)
-        self.ax.set_title(title, fontsize=10)
+        kept = (tuple(levels), label)
+        if kept != self._kept:
+            self.ax.clear()
+            self.cax.clear()
+            self._drawn = []
+            cs = _contours(self.ax, image, self.box_lo, self.box_hi, levels, self.cmap, self.lines, self._drawn)
+            self.fig.colorbar(cs, cax=self.cax, label=label)
+            self._title = self.ax.set_title(title, fontsize=10)
+            self._kept = kept
+        else:
+            for artist in self._drawn:
+                artist.remove()
+            self._drawn = []
+            _contours(self.ax, image, self.box_lo, self.box_hi, levels, self.cmap, self.lines, self._drawn)
+            self._title.set_text(title)
         self.canvas.draw()
         rgb = np.asarray(self.canvas.buffer_rgba())[..., :3].copy()
         w, h = self.frame_size
