@@ -189,6 +189,7 @@ def snapshots(tmp_path_factory):
     ("random_bytes", ["is not a tisph snapshot"]),
     ("empty", ["is not a tisph snapshot", "empty"]),
     ("missing", ["not found"]),
+    ("older", ["written by an older tisph", "lacks w", "from t = 0"]),
 ])
 def test_restart_from_a_file_of_another_run(capsys, tmp_path, snapshots, case, words):
     tube_snap = snapshots / "tube" / "riemann" / "snapshot_0000.npz"
@@ -202,11 +203,15 @@ def test_restart_from_a_file_of_another_run(capsys, tmp_path, snapshots, case, w
         "random_bytes": [*TINY_TUBE, "--restart", bad],
         "empty": [*TINY_TUBE, "--restart", bad],
         "missing": [*TINY_TUBE, "--restart", tmp_path / "nowhere.npz"],
+        "older": [*TINY_TUBE, "--restart", bad],
     }[case]
     if case == "random_bytes":
         bad.write_bytes(np.random.default_rng(1).bytes(4096))
     elif case == "empty":
         bad.write_bytes(b"")
+    elif case == "older":  # a snapshot from before the energy-exact kicks: no w
+        with np.load(tube_snap) as z:
+            np.savez(bad, **{k: z[k] for k in z.files if k != "w"})
     before = {p: p.read_bytes() for p in snapshots.rglob("*") if p.is_file()}
     one_line(*cli(capsys, *args, "--out", tmp_path / "out"), 2, *words)
     assert not list(tmp_path.rglob("meta.json"))  # refused before anything ran

@@ -274,6 +274,9 @@ def load_snapshot(path):
     if not isinstance(data, dict):  # np.load of a .npy file gives one array
         raise ConfigError(f"restart file {path} is not a tisph snapshot (.npz): it holds one array")
     missing = [k for k in SNAPSHOT_KEYS if k not in data]
+    if missing == ["w"]:  # the one field added since (the energy-exact kicks, physics.md §9a)
+        raise ConfigError(f"restart file {path} was written by an older tisph: it lacks w (a.v of the energy-exact "
+                          f"kicks, docs/physics.md §9a), so it cannot continue bit for bit; run again from t = 0")
     if missing:
         raise ConfigError(f"restart file {path} is not a tisph snapshot: it lacks {', '.join(missing)}")
     data["_path"] = str(path)
