@@ -11,7 +11,7 @@ A pair loop calls `for_each_neighbour(xi, reals, ghosts, hook, si, acc)`: for ea
 ((2 reach + 1)^(dim-1) rows, each a contiguous index range of 2 reach + 1 cells) it calls `hook(si, src, j, acc)` for every candidate j of
 both sets; `hook` does the distance test (branch-free) and accumulates into `acc`.
 
-Adaptive h in 2D and 3D (`variable_reach`): the cells are sized for the smallest support and every cell has its
+Adaptive h (`variable_reach`, every dimension): the cells are sized for the smallest support and every cell has its
 own reach, an exact bound from the supports of the particles around it (`update_reach`, docs/performance.md
 §2a), so the candidates follow the local h instead of the largest h anywhere.
 """

@@ -59,13 +59,13 @@ class Passes:
         h_i = eta_h (m_i / rho_i)^(1/dim) from the latest summation density, its maximum into h_max and its
         minimum into h_min."""
         dt = ti.math.inf
-        ti.loop_config(serialize=integrator.serial)
+        ti.loop_config(serialize=self.grid.serial)  # small N: serial (core/loops.py)
         for i in range(reals.n):
             ti.atomic_min(dt, integrator.cfl_dt_i(reals, i, cfl))
         if ti.static(self.adaptive_h):
             h_max[None] = 0.0
             h_min[None] = ti.math.inf
-            ti.loop_config(serialize=integrator.serial)
+            ti.loop_config(serialize=self.grid.serial)  # small N: serial (core/loops.py)
             for i in range(reals.n):
                 h = self.eta_h * ti.pow(reals.m[i] / reals.rho[i], 1.0 / self.dim)
                 reals.h[i] = h

@@ -106,19 +106,20 @@ class MplContourRenderer:
             raise TisphError(f"the contour renderer needs a 2D image, got shape {image.shape}")
         levels = contour_levels(self.levels, vmin, vmax)
         kept = (tuple(levels), label)
-        if kept != self._kept:
+        fresh = kept != self._kept
+        if fresh:  # new levels or label: a new layout
             self.ax.clear()
             self.cax.clear()
-            self._drawn = []
-            cs = _contours(self.ax, image, self.box_lo, self.box_hi, levels, self.cmap, self.lines, self._drawn)
+        else:      # the same layout: only the contour sets go
+            for artist in self._drawn:
+                artist.remove()
+        self._drawn = []
+        cs = _contours(self.ax, image, self.box_lo, self.box_hi, levels, self.cmap, self.lines, self._drawn)
+        if fresh:
             self.fig.colorbar(cs, cax=self.cax, label=label)
             self._title = self.ax.set_title(title, fontsize=10)
             self._kept = kept
         else:
-            for artist in self._drawn:
-                artist.remove()
-            self._drawn = []
-            _contours(self.ax, image, self.box_lo, self.box_hi, levels, self.cmap, self.lines, self._drawn)
             self._title.set_text(title)
         self.canvas.draw()
         rgb = np.asarray(self.canvas.buffer_rgba())[..., :3].copy()
