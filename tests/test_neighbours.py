@@ -131,14 +131,15 @@ def test_variable_reach_equals_brute_force(cpu64, monkeypatch, dim, n_side, seri
 
 
 @pytest.mark.parametrize("dim,h_mode", [(1, "adaptive"), (2, "adaptive"), (2, "constant")])
-def test_serial_light_loops_change_no_bit(cpu64, monkeypatch, dim, h_mode):
-    # Given the same walled random state stepped with the light loops serial (small N on the CPU,
-    # core/loops.py) and parallel,
+def test_serial_loops_change_no_bit(cpu64, monkeypatch, dim, h_mode):
+    # Given the same walled random state stepped with the light loops and the pair passes serial (small N on
+    # the CPU, core/loops.py) and parallel,
     import dataclasses
     import tisph.core.simulation as simulation
     out = {}
     for serial in (True, False):
         monkeypatch.setattr(simulation, "light_serial", lambda n: serial)
+        monkeypatch.setattr(simulation, "pair_serial", lambda n, dim: serial)
         cfg, state = random_box_state(dim, 400 if dim == 1 else 20, seed=3, walls=True)
         sim = Simulation(dataclasses.replace(cfg, h_mode=h_mode), state)
         for _ in range(5):

@@ -182,3 +182,24 @@ def test_gresho_error_falls_faster_than_riemanns(cpu64):
     # Then doubling the resolution reduces the second-order method's L1(v_phi) by more than riemann's (a
     # test of order, not of a value: measured 1.94 against 1.50, local orders 0.95 and 0.58)
     assert ratio["riemann-muscl"] > ratio["riemann"] * 1.1
+
+
+def test_skipping_candidates_beyond_the_support_changes_no_bit(cpu64, monkeypatch):
+    # Given a walled random 2D state with riemann-muscl, stepped once with its force hook evaluated for every
+    # candidate of the neighbour cells and once with the candidates beyond the support skipped first
+    # (methods/base.py `heavy_pair`; core/passes.py), with the order-independent exact sums,
+    import dataclasses
+    from tisph.physics.methods.riemann_muscl import RiemannMUSCL
+    from support import random_box_state
+    out = {}
+    for skip in (True, False):
+        monkeypatch.setattr(RiemannMUSCL, "heavy_pair", skip)
+        cfg, state = random_box_state(2, 16, seed=5, walls=True, h_spread=0.2, method="riemann-muscl")
+        sim = Simulation(dataclasses.replace(cfg, sums="exact"), state)
+        for _ in range(4):
+            sim.step(sim.dt)
+        out[skip] = sim.state()
+    # Then every field is equal bit for bit: a skipped candidate's terms are exact zeros (the kernel is 0
+    # beyond its support and the skip radius is a hair wider), and exact sums do not depend on the order
+    for key in ("x", "v", "u", "rho", "a", "du"):
+        assert np.array_equal(out[True][key], out[False][key]), key

@@ -22,8 +22,9 @@ from .sums import PairSums
 
 @ti.data_oriented
 class GradientPass:
-    def __init__(self, *, dim, kernel, grid, exact_sums=False):
+    def __init__(self, *, dim, kernel, grid, exact_sums=False, serial=False):
         self.dim, self.kernel, self.grid = dim, kernel, grid
+        self.serial = bool(serial)  # a very small pair count on the CPU: serial (core/loops.py)
         vec = ti.types.vector(dim, float)
         mat = ti.types.matrix(dim, dim, float)
         self.view = ti.types.struct(x=vec, v=vec, rho=float, p=float, h=float)
@@ -31,8 +32,18 @@ class GradientPass:
 
     @ti.func
     def _hook(self, si: ti.template(), src: ti.template(), j, acc: ti.template()):
+        # twelve sums a pair: skip the candidates beyond the support first (a hair wide, so every pair with
+        # fw != 0 is kept and the sums keep their bits; docs/performance.md §2)
         x_ij = si.x - src.x[j]
-        fw = self.kernel.f(x_ij.dot(x_ij), 0.5 * (si.h + src.h[j]))  # 0 beyond the support and for j = i
+        r2 = x_ij.dot(x_ij)
+        hbar = 0.5 * (si.h + src.h[j])
+        rs = self.kernel.support * hbar * (1.0 + 1e-6)
+        if r2 < rs * rs:
+            self._terms(si, src, j, x_ij, r2, hbar, acc)
+
+    @ti.func
+    def _terms(self, si: ti.template(), src: ti.template(), j, x_ij, r2, hbar, acc: ti.template()):
+        fw = self.kernel.f(r2, hbar)  # 0 beyond the support and for j = i
         vf = src.m[j] / src.rho[j] * fw
         wx = vf * x_ij
         self.sums.add(acc, "m", -wx.outer_product(x_ij))
@@ -45,6 +56,7 @@ class GradientPass:
         """Fill reals.grad_v, grad_p, grad_rho and inv_spacing; returns the number of plain-gradient fallbacks."""
         fallbacks = 0
         self.sums.reset()
+        ti.loop_config(serialize=self.serial)
         for i in range(reals.n):
             si = self.view(x=reals.x[i], v=reals.v[i], rho=reals.rho[i], p=reals.p[i], h=reals.h[i])
             acc = self.sums.zero()

@@ -13,8 +13,11 @@ from .sums import PairSums
 
 @ti.data_oriented
 class Passes:
-    def __init__(self, *, dim, kernel, eos, method, grid, adaptive_h=False, eta_h=1.3, exact_sums=False):
+    def __init__(self, *, dim, kernel, eos, method, grid, adaptive_h=False, eta_h=1.3, exact_sums=False,
+                 serial=False):
+        """`serial`: the pair passes run serially (a very small pair count on the CPU, core/loops.py)."""
         self.dim, self.kernel, self.eos, self.method, self.grid = dim, kernel, eos, method, grid
+        self.serial = bool(serial)
         self.adaptive_h, self.eta_h = bool(adaptive_h), float(eta_h)
         vec = ti.types.vector(dim, float)
         self.extra = dict(method.pair_fields())  # per-particle fields the method's pair hook reads
@@ -42,6 +45,7 @@ class Passes:
         """rho_i = sum_j m_j W(x_ij, hbar_ij) over all neighbours, i itself and wall ghosts included (eq. 1);
         then p_i (eq. 19) and c_i from the current u_i."""
         self.rho_sum.reset()
+        ti.loop_config(serialize=self.serial)
         for i in range(reals.n):
             si = self.view(x=reals.x[i], h=reals.h[i])
             acc = self.rho_sum.zero()
@@ -76,6 +80,19 @@ class Passes:
     # ------------------------------------------------------------------ forces, eqs. (2)-(3) or (17)-(18)
     @ti.func
     def _force_hook(self, si: ti.template(), src: ti.template(), j, acc: ti.template()):
+        if ti.static(self.method.heavy_pair):
+            # a costly hook (a second-order method): skip the candidates beyond the support before loading the
+            # pair's fields (about half of them, docs/performance.md §2); a hair wide, so that no pair with
+            # fw != 0 is skipped and the sums keep their bits
+            d = si.x - src.x[j]
+            rs = self.kernel.support * 0.5 * (si.h + src.h[j]) * (1.0 + 1e-6)
+            if d.dot(d) < rs * rs:
+                self._force_terms(si, src, j, acc)
+        else:
+            self._force_terms(si, src, j, acc)
+
+    @ti.func
+    def _force_terms(self, si: ti.template(), src: ti.template(), j, acc: ti.template()):
         sj = self.load(src, j)
         x_ij = si.x - sj.x
         r2 = x_ij.dot(x_ij)
@@ -98,6 +115,7 @@ class Passes:
     def force(self, reals: ti.template(), ghosts: ti.template()):
         """dv_i/dt, du_i/dt from the method's pair hook, and max_j v_sig,ij for the time step."""
         self.force_sum.reset()
+        ti.loop_config(serialize=self.serial)
         for i in range(reals.n):
             si = self.load(reals, i)
             acc = self.force_sum.zero()

@@ -13,7 +13,7 @@ from .box import Box
 from .gradients import GradientPass
 from .failure import FailureCheck
 from .integrate import Leapfrog
-from .loops import light_serial
+from .loops import light_serial, pair_serial
 from ..physics.kernels import make_kernel
 from ..physics.methods import make_method
 from .neighbours import CellGrid, max_cells_for
@@ -57,8 +57,9 @@ class Simulation:
         self.exact_sums = cfg.sums == "exact"  # order-independent neighbour sums (core/sums.py)
         self.passes = Passes(dim=cfg.dim, kernel=self.kernel, eos=self.eos, method=self.method,
                              grid=self.grid, adaptive_h=self.adaptive, eta_h=cfg.eta_h,
-                             exact_sums=self.exact_sums)
-        self.gradients = (GradientPass(dim=cfg.dim, kernel=self.kernel, grid=self.grid, exact_sums=self.exact_sums)
+                             exact_sums=self.exact_sums, serial=pair_serial(self.n, cfg.dim))
+        self.gradients = (GradientPass(dim=cfg.dim, kernel=self.kernel, grid=self.grid, exact_sums=self.exact_sums,
+                                       serial=pair_serial(self.n, cfg.dim))
                           if self.method.needs_gradients else None)
         self.gradient_fallbacks = 0  # particles that used the plain SPH gradient (core/gradients.py), summed
         self.integrator = Leapfrog(serial=self.serial)

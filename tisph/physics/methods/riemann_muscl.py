@@ -32,6 +32,7 @@ class RiemannMUSCL(Riemann):
     name = "riemann-muscl"
     needs_gradients = True
     reconstruct_impedance = True
+    heavy_pair = True  # the reconstruction costs more than the support test it saves (docs/performance.md §2)
 
     def pair_fields(self):
         d = self.dim
