@@ -148,3 +148,31 @@ def test_serial_loops_change_no_bit(cpu64, monkeypatch, dim, h_mode):
     # Then every field is equal bit for bit (no float reduction in either: the time step is an exact min)
     for key in ("x", "v", "u", "rho", "h", "ident"):
         assert np.array_equal(out[True][key], out[False][key]), key
+
+
+@pytest.mark.parametrize("dim,h_mode,method", [(1, "adaptive", "riemann"), (2, "constant", "classic"),
+                                               (2, "adaptive", "riemann-muscl")])
+def test_fused_step_changes_no_bit(cpu64, monkeypatch, dim, h_mode, method):
+    # Given the same walled random state stepped with the fused three-launch step (small N on the CPU, float
+    # sums: core/fused_step.py) and with the separate kernels, the fused run's ghosts shrunk to capacity 1
+    # after two steps (so that a fused step must grow them and generate them again),
+    import dataclasses
+    import tisph.core.simulation as simulation
+    from tisph.core.particles import GhostParticles
+    out = {}
+    for fused in (True, False):
+        if not fused:
+            monkeypatch.setattr(simulation, "FUSE_STEPS", False)
+        cfg, state = random_box_state(dim, 300 if dim == 1 else 14, seed=4, walls=True, h_spread=0.2,
+                                      method=method)
+        sim = Simulation(dataclasses.replace(cfg, h_mode=h_mode), state)
+        assert sim.fuse == fused
+        for k in range(6):
+            if k == 2 and fused:
+                sim.ghosts = GhostParticles(sim.dim, 1, sim.extra)
+            sim.step(sim.dt)
+        out[fused] = (sim.state(), sim.dt, sim.wall_crossings, sim.n_ghosts, sim.gradient_fallbacks)
+    # Then every field, the next time step and the counters are equal, bit for bit
+    for key in ("x", "v", "u", "rho", "h", "a", "du", "ident"):
+        assert np.array_equal(out[True][0][key], out[False][0][key]), key
+    assert out[True][1:] == out[False][1:]

@@ -54,6 +54,10 @@ class GradientPass:
     @ti.kernel
     def run(self, reals: ti.template(), ghosts: ti.template()) -> ti.i32:
         """Fill reals.grad_v, grad_p, grad_rho and inv_spacing; returns the number of plain-gradient fallbacks."""
+        return self.run_loops(reals, ghosts)
+
+    @ti.func
+    def run_loops(self, reals: ti.template(), ghosts: ti.template()):
         fallbacks = 0
         self.sums.reset()
         ti.loop_config(serialize=self.serial)

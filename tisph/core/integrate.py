@@ -29,29 +29,39 @@ class Leapfrog:
     def kick_drift(self, r: ti.template(), walls: ti.template(), dt: float) -> ti.i32:
         """Half kick, drift, predictor; then walls.reflect_i (walls.py "Crossing"). Returns the number of
         particles that crossed a wall. One kernel: launches cost ~0.15 ms each at small N."""
+        return self.kick_drift_loops(r, walls, dt)
+
+    @ti.func
+    def kick_drift_loops(self, r: ti.template(), walls: ti.template(), dt):
         crossed = 0
         ti.loop_config(serialize=self.serial)
         for i in range(r.n):
-            r.v_half[i] = r.v[i] + 0.5 * dt * r.a[i]
-            vbar = 0.5 * (r.v[i] + r.v_half[i])
-            r.u_half[i] = r.u[i] + 0.5 * dt * (r.du[i] + r.w[i] - r.a[i].dot(vbar))
-            r.x[i] = r.x[i] + dt * r.v_half[i]
-            r.v[i] = r.v[i] + dt * r.a[i]      # predictor: the velocity the force pass sees
-            r.u[i] = r.u[i] + dt * r.du[i]
-            crossed += walls.reflect_i(r, i)
+            if dt > 0.0:  # dt = 0 (the fused step's priming call, simulation.py) changes nothing
+                r.v_half[i] = r.v[i] + 0.5 * dt * r.a[i]
+                vbar = 0.5 * (r.v[i] + r.v_half[i])
+                r.u_half[i] = r.u[i] + 0.5 * dt * (r.du[i] + r.w[i] - r.a[i].dot(vbar))
+                r.x[i] = r.x[i] + dt * r.v_half[i]
+                r.v[i] = r.v[i] + dt * r.a[i]      # predictor: the velocity the force pass sees
+                r.u[i] = r.u[i] + dt * r.du[i]
+                crossed += walls.reflect_i(r, i)
         return crossed
 
     @ti.kernel
     def kick(self, r: ti.template(), check: ti.template(), dt: float) -> ti.i32:
         """Second half kick; then the failure check (failure.py); returns the first bad index or -1."""
+        return self.kick_loops(r, check, dt)
+
+    @ti.func
+    def kick_loops(self, r: ti.template(), check: ti.template(), dt):
         bad = r.n
         ti.loop_config(serialize=self.serial)
         for i in range(r.n):
             r.w[i] = r.a[i].dot(r.v[i])  # r.v: the predicted velocity the force pass saw
-            v_new = r.v_half[i] + 0.5 * dt * r.a[i]
-            vbar = 0.5 * (r.v_half[i] + v_new)
-            r.v[i] = v_new
-            r.u[i] = r.u_half[i] + 0.5 * dt * (r.du[i] + r.w[i] - r.a[i].dot(vbar))
+            if dt > 0.0:  # dt = 0 (priming): only w, as store_work
+                v_new = r.v_half[i] + 0.5 * dt * r.a[i]
+                vbar = 0.5 * (r.v_half[i] + v_new)
+                r.v[i] = v_new
+                r.u[i] = r.u_half[i] + 0.5 * dt * (r.du[i] + r.w[i] - r.a[i].dot(vbar))
             if check.is_bad(r, i):
                 ti.atomic_min(bad, i)
         return -1 if bad == r.n else bad

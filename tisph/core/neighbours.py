@@ -15,6 +15,8 @@ Adaptive h (`variable_reach`, every dimension): the cells are sized for the smal
 own reach, an exact bound from the supports of the particles around it (`update_reach`, docs/performance.md
 §2a), so the candidates follow the local h instead of the largest h anywhere.
 """
+import math
+
 import numpy as np
 import taichi as ti
 
@@ -62,17 +64,23 @@ class CellGrid:
         27 R^3 for cells of width R: 1.4x and 1.7x fewer candidates per neighbour (docs/performance.md §2).
         If that needs more than max_cells, the cells get wider (slower, still exact). `width` (variable reach
         only): cells of that width instead, covering the box plus `radius` (the largest support)."""
-        lo = self.box_lo - radius
-        ext = (self.box_hi - self.box_lo) + 2.0 * radius
+        lo, n, inv_width = self.geometry(radius, width)
+        self._set_geometry(np.asarray(lo, np.float64), np.asarray(n, np.int32), inv_width)
+
+    def geometry(self, radius, width=None):
+        """set_support's cells without setting them: (lower corner, cells per axis, 1 / width) as Python
+        numbers (float64 arithmetic, axis by axis); records `width` and `cells_in_use`."""
+        lo = [float(b) - radius for b in self.box_lo]
+        ext = [(float(h) - float(b)) + 2.0 * radius for b, h in zip(self.box_lo, self.box_hi)]
         width = float(radius) / self.reach if width is None else float(width)
         while True:
-            n = np.maximum(1, np.floor(ext / width * (1.0 - 1e-12)).astype(int))
-            if int(np.prod(n)) <= self.max_cells:
+            n = [max(1, math.floor(e / width * (1.0 - 1e-12))) for e in ext]
+            if math.prod(n) <= self.max_cells:
                 break
             width *= 1.05
-        width = float(np.max(ext / n))  # every cell at least `radius / reach` wide along every axis
-        self.width, self.cells_in_use = width, int(np.prod(n))
-        self._set_geometry(np.asarray(lo, np.float64), np.asarray(n, np.int32), 1.0 / width)
+        width = max(e / k for e, k in zip(ext, n))  # every cell at least `radius / reach` wide along every axis
+        self.width, self.cells_in_use = width, math.prod(n)
+        return lo, n, 1.0 / width
 
     @ti.kernel
     def _set_geometry(self, lo: ti.types.ndarray(), n: ti.types.ndarray(), inv_width: float):
@@ -99,6 +107,12 @@ class CellGrid:
     @ti.kernel
     def _bin(self, xs: ti.template(), n: ti.i32, cell: ti.template(), count: ti.template(),
              start: ti.template(), order: ti.template()):
+        self.bin_loops(xs, n, cell, count, start, order)
+
+    @ti.func
+    def bin_loops(self, xs: ti.template(), n, cell: ti.template(), count: ti.template(), start: ti.template(),
+                  order: ti.template()):
+        """Count particles per cell, exclusive scan into `start`, and the (serial, stable) scatter into `order`."""
         ncells = self._ncells()
         ti.loop_config(serialize=self.serial)
         for c in range(ncells):
@@ -135,6 +149,10 @@ class CellGrid:
 
     @ti.kernel
     def _gather_ghosts(self, g: ti.template(), n: ti.i32):
+        self.gather_ghosts_loops(g, n)
+
+    @ti.func
+    def gather_ghosts_loops(self, g: ti.template(), n):
         ti.loop_config(serialize=self.serial)
         for k in range(n):
             g.src_tmp[k] = g.src[g.order[k]]
@@ -177,6 +195,11 @@ class CellGrid:
 
     @ti.kernel
     def _reach_serial(self, reals: ti.template(), ghosts: ti.template(), n_ghosts: ti.i32, support: float):
+        self.reach_serial_loops(reals, ghosts, n_ghosts, support)
+
+    @ti.func
+    def reach_serial_loops(self, reals: ti.template(), ghosts: ti.template(), n_ghosts, support):
+        """update_reach in serial loops (one launch, or part of a fused step: core/fused_step.py)."""
         k_max = self._own_reach_loop(reals, ghosts, n_ghosts, support)
         for lev in ti.static(range(self.MAX_LEVELS)):
             lo = ti.static(0 if lev == 0 else 2 ** (lev - 1))
@@ -212,7 +235,11 @@ class CellGrid:
 
     @ti.func
     def _dilate_loops(self, lo, hi, rad):
-        """reach_of = max(reach_of, box max-filter of radius rad of the cells whose own reach is in (lo, hi])."""
+        """reach_of = max(reach_of, box max-filter of radius rad of the cells whose own reach is in (lo, hi]).
+        Per axis, each non-zero cell spreads its value to the cells within rad (an integer atomic max: the
+        result does not depend on the order): the same filter as each cell gathering the max within rad
+        (the neighbourhood is symmetric), at the cost of the non-zero cells only, which the levels of large
+        reach have few of (Sod 1000: 45 -> 12 µs a step)."""
         ncells = self._ncells()
         ti.loop_config(serialize=self.serial)
         for c in range(ncells):
@@ -223,13 +250,16 @@ class CellGrid:
             to = ti.static(self._tmp[(a + 1) % 2])
             ti.loop_config(serialize=self.serial)
             for c in range(ncells):
-                cc = self.unflat(c)
-                m = 0
-                for d in range(ti.max(cc[a] - rad, 0), ti.min(cc[a] + rad, self.ncell[None][a] - 1) + 1):
-                    e = cc
-                    e[a] = d
-                    m = ti.max(m, fr[self.flat(e)])
-                to[c] = m
+                to[c] = 0
+            ti.loop_config(serialize=self.serial)
+            for c in range(ncells):
+                m = fr[c]
+                if m > 0:
+                    cc = self.unflat(c)
+                    for d in range(ti.max(cc[a] - rad, 0), ti.min(cc[a] + rad, self.ncell[None][a] - 1) + 1):
+                        e = cc
+                        e[a] = d
+                        ti.atomic_max(to[self.flat(e)], m)
         res = ti.static(self._tmp[self.dim % 2])
         ti.loop_config(serialize=self.serial)
         for c in range(ncells):

@@ -61,6 +61,10 @@ class RealParticles:
     @ti.kernel
     def gather(self, order: ti.template()):
         """Apply the permutation: field[k] <- field[order[k]] for every permuted field (via scratch)."""
+        self.gather_loops(order)
+
+    @ti.func
+    def gather_loops(self, order: ti.template()):
         ti.loop_config(serialize=self.serial)
         for k in range(self.n):
             src = order[k]

@@ -44,6 +44,10 @@ class Passes:
     def density(self, reals: ti.template(), ghosts: ti.template()):
         """rho_i = sum_j m_j W(x_ij, hbar_ij) over all neighbours, i itself and wall ghosts included (eq. 1);
         then p_i (eq. 19) and c_i from the current u_i."""
+        self.density_loops(reals, ghosts)
+
+    @ti.func
+    def density_loops(self, reals: ti.template(), ghosts: ti.template()):
         self.rho_sum.reset()
         ti.loop_config(serialize=self.serial)
         for i in range(reals.n):
@@ -62,6 +66,11 @@ class Passes:
         """After the force pass: the next CFL time step (returned), then, for adaptive h (physics.md §1),
         h_i = eta_h (m_i / rho_i)^(1/dim) from the latest summation density, its maximum into h_max and its
         minimum into h_min."""
+        return self.finish_step_loops(reals, integrator, cfl, h_max, h_min)
+
+    @ti.func
+    def finish_step_loops(self, reals: ti.template(), integrator: ti.template(), cfl, h_max: ti.template(),
+                          h_min: ti.template()):
         dt = ti.math.inf
         ti.loop_config(serialize=self.grid.serial)  # small N: serial (core/loops.py)
         for i in range(reals.n):
@@ -114,6 +123,10 @@ class Passes:
     @ti.kernel
     def force(self, reals: ti.template(), ghosts: ti.template()):
         """dv_i/dt, du_i/dt from the method's pair hook, and max_j v_sig,ij for the time step."""
+        self.force_loops(reals, ghosts)
+
+    @ti.func
+    def force_loops(self, reals: ti.template(), ghosts: ti.template()):
         self.force_sum.reset()
         ti.loop_config(serialize=self.serial)
         for i in range(reals.n):

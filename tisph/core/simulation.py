@@ -3,6 +3,8 @@
 A step (physics.md §9): kick-drift, rebuild neighbours (sort reals by cell, regenerate and bin ghosts), density and
 EOS, ghost state, force pass, kick, failure check (physics.md §10), next CFL time step, adaptive h.
 """
+import math
+
 import numpy as np
 import taichi as ti
 
@@ -12,6 +14,7 @@ from ..errors import SimulationFailure, StepLimitReached
 from .box import Box
 from .gradients import GradientPass
 from .failure import FailureCheck
+from .fused_step import FusedStep
 from .integrate import Leapfrog
 from .loops import light_serial, pair_serial
 from ..physics.kernels import make_kernel
@@ -20,6 +23,17 @@ from .neighbours import CellGrid, max_cells_for
 from .particles import GhostParticles, RealParticles
 from .passes import Passes
 from .walls import MirrorWalls
+
+
+FUSE_STEPS = True  # small N on the CPU with float sums: a step in three launches (core/fused_step.py)
+
+
+def _power_of_root2(x, up):
+    """The power of 2^(1/8) next above (up) or below x, exactly on the right side of x."""
+    k = math.ceil(8.0 * math.log2(x)) if up else math.floor(8.0 * math.log2(x))
+    while (2.0 ** (k / 8.0) < x) if up else (2.0 ** (k / 8.0) > x):
+        k += 1 if up else -1
+    return 2.0 ** (k / 8.0)
 
 
 class Simulation:
@@ -61,43 +75,72 @@ class Simulation:
         self.gradients = (GradientPass(dim=cfg.dim, kernel=self.kernel, grid=self.grid, exact_sums=self.exact_sums,
                                        serial=pair_serial(self.n, cfg.dim))
                           if self.method.needs_gradients else None)
-        self.gradient_fallbacks = 0  # particles that used the plain SPH gradient (core/gradients.py), summed
+        self._fallbacks = 0  # particles that used the plain SPH gradient (core/gradients.py), summed
         self.integrator = Leapfrog(serial=self.serial)
         self.check = FailureCheck(self.box)
         self.ghosts = GhostParticles(cfg.dim, 64, self.extra)  # grown (and retried) by _neighbours if too small
         self._pair_counts = ti.field(ti.i32, shape=self.n)  # count_pairs' output: one field, one compilation
         self._nearest = ti.field(float, shape=self.n)       # closest_pair's output, likewise
         self.t, self.steps, self.dt = 0.0, 0, None
-        self.wall_crossings = 0  # particles reflected at a wall so far (walls.py, "Crossing")
+        self._crossings = 0  # particles reflected at a wall so far (walls.py, "Crossing")
         self.n_ghosts = 0
         self._grid_key = None  # (largest support, cell width) the grid was last set for
+        # small N on the CPU with float sums: a step in three launches (core/fused_step.py), same bits
+        self.fuse = FUSE_STEPS and self.serial and not self.exact_sums
+        self.fused = None  # built for the ghosts in use (_fused_for)
         self._prime()
 
     # ------------------------------------------------------------------ neighbours and passes
-    def _neighbours(self):
+    def _support_and_width(self):
+        """(largest support, grid key): the key is the (padding, cell width) of the neighbour grid. Constant h:
+        (support, None), cells of support / reach. Adaptive h: cells sized for the smallest support, each
+        searching as far as its cell needs (variable reach), with the padding rounded up and the width down
+        to powers of 2^(1/8), so that the grid is set again only when h_max or h_min crosses one (with a
+        per-cell reach any width is exact, and a wider padding only holds more empty cells); a function of
+        the state alone, so a restart gets the same grid."""
         radius = self.kernel.support * self.h_max
-        # adaptive h: cells sized for the smallest support, each searching as far as its cell needs
-        width = self.kernel.support * self.h_min / self.grid.reach if self.variable_reach else None
-        if (radius, width) != self._grid_key:
-            self.grid.set_support(radius, width)
-            self._grid_key = (radius, width)
+        if not self.variable_reach:
+            return radius, (radius, None)
+        return radius, (_power_of_root2(radius, up=True),
+                        _power_of_root2(self.kernel.support * self.h_min / self.grid.reach, up=False))
+
+    def _set_grid(self, key):
+        if key != self._grid_key:
+            self.grid.set_support(*key)
+            self._grid_key = key
+
+    def _neighbours(self):
+        radius, key = self._support_and_width()
+        self._set_grid(key)
         self.grid.sort_reals(self.reals)
         n = self.walls.generate(self.reals, self.ghosts, radius)
         if n > self.ghosts.capacity:  # grow and retry: never drop a ghost
             self.ghosts = GhostParticles(self.dim, 2 * n, self.extra)
             n = self.walls.generate(self.reals, self.ghosts, radius)
         self.n_ghosts = n
+        self._fused_for(self.ghosts)
         self.grid.sort_ghosts(self.ghosts, n)
         self.walls.fill_geometry(self.reals, self.ghosts, n)
         if self.variable_reach:
             self.grid.update_reach(self.reals, self.ghosts, n, self.kernel.support)
 
+    def _fused_for(self, ghosts):
+        """The fused step's kernels (core/fused_step.py) for these ghosts, if this run fuses its step."""
+        if self.fuse and (self.fused is None or self.fused.ghosts is not ghosts):
+            self.fused = FusedStep(reals=self.reals, ghosts=ghosts, integrator=self.integrator, grid=self.grid,
+                                   walls=self.walls, passes=self.passes, gradients=self.gradients,
+                                   check=self.check, support=self.kernel.support, h_max=self._h_max,
+                                   h_min=self._h_min, counts=None if self.fused is None else self.fused.counts)
+
     def _evaluate(self):
         """Density + EOS, ghost state, [gradients,] force pass, for the current positions and predicted v, u."""
+        if self.fuse:
+            self.fused.evaluate(self.n_ghosts)
+            return
         self._summed(self.passes.density, self.passes.rho_sum)
         self.walls.fill_state(self.reals, self.ghosts, self.n_ghosts)
         if self.gradients is not None:
-            self.gradient_fallbacks += self._summed(self.gradients.run, self.gradients.sums)
+            self._fallbacks += self._summed(self.gradients.run, self.gradients.sums)
             self.walls.fill_gradients(self.reals, self.ghosts, self.n_ghosts)
         self._summed(self.passes.force, self.passes.force_sum)
 
@@ -119,6 +162,9 @@ class Simulation:
             self.h_min = float(self._h_min[None])
 
     def _prime(self):
+        if self.fuse:
+            self._fused_prime()
+            return
         self._neighbours()
         self._evaluate()
         self.integrator.store_work(self.reals)
@@ -126,7 +172,10 @@ class Simulation:
         self._after_forces()
 
     def step(self, dt):
-        self.wall_crossings += self.integrator.kick_drift(self.reals, self.walls, dt)
+        if self.fuse:
+            self._fused_step(dt)
+            return
+        self._crossings += self.integrator.kick_drift(self.reals, self.walls, dt)
         self._neighbours()
         self._evaluate()
         bad = self.integrator.kick(self.reals, self.check, dt)
@@ -134,6 +183,56 @@ class Simulation:
         self.steps += 1
         self._raise_if_failed(bad)
         self._after_forces()
+
+    def _fused_prime(self):
+        """`_prime` with the fused kernels, which compiles them before the first step: with dt = 0 the kicks
+        change nothing (integrate.py) but the second stores w = a.v, as store_work does, and checks the
+        state, as first_bad does."""
+        radius, key = self._support_and_width()
+        self._set_grid(key)
+        while True:
+            self._fused_for(self.ghosts)
+            n = self.fused.advance(0.0, radius)
+            if n <= self.ghosts.capacity:
+                break
+            self.ghosts = GhostParticles(self.dim, 2 * n, self.extra)  # grow and rebuild: never drop a ghost
+        self.n_ghosts = n
+        self.fused.evaluate(n)
+        self._fused_finish(self.fused.finish(0.0, self.cfg.cfl))
+
+    def _fused_finish(self, bad):
+        self._raise_if_failed(bad)
+        self.dt = float(self.fused.dt_next[None])
+        if self.adaptive:
+            self.h_max = float(self._h_max[None])
+            self.h_min = float(self._h_min[None])
+
+    def _fused_step(self, dt):
+        """`step` in three launches (core/fused_step.py): the same loops in the same order."""
+        radius, key = self._support_and_width()
+        self._set_grid(key)
+        self._fused_for(self.ghosts)
+        n = self.fused.advance(dt, radius)
+        if n > self.ghosts.capacity:  # grow and retry: never drop a ghost
+            self.ghosts = GhostParticles(self.dim, 2 * n, self.extra)
+            n = self.walls.generate(self.reals, self.ghosts, radius)
+            self._fused_for(self.ghosts)
+        self.n_ghosts = n
+        self.fused.evaluate(n)
+        bad = self.fused.finish(dt, self.cfg.cfl)
+        self.t += dt
+        self.steps += 1
+        self._fused_finish(bad)
+
+    @property
+    def wall_crossings(self):
+        """Particles reflected at a wall so far (walls.py, "Crossing")."""
+        return self._crossings + (0 if self.fused is None else int(self.fused.counts[0]))
+
+    @property
+    def gradient_fallbacks(self):
+        """Particle evaluations that used the plain SPH gradient (core/gradients.py), summed over the run."""
+        return self._fallbacks + (0 if self.fused is None else int(self.fused.counts[1]))
 
     def _raise_if_failed(self, bad=None):
         if bad is None:

@@ -75,6 +75,10 @@ class MirrorWalls:
         """Write the ghosts of all reals within `radius` of a wall; returns how many there are (they are
         stored only up to the capacity; a larger count means: grow and call again). Serial, so the ghost
         order is deterministic."""
+        return self.generate_loops(reals, ghosts, radius)
+
+    @ti.func
+    def generate_loops(self, reals: ti.template(), ghosts: ti.template(), radius):
         ghosts.count[None] = 0
         ti.loop_config(serialize=True)
         for i in range(reals.n):
@@ -101,6 +105,10 @@ class MirrorWalls:
     @ti.kernel
     def fill_geometry(self, reals: ti.template(), ghosts: ti.template(), n: ti.i32):
         """What the density pass reads of a ghost: position, mass, smoothing length."""
+        self.fill_geometry_loops(reals, ghosts, n)
+
+    @ti.func
+    def fill_geometry_loops(self, reals: ti.template(), ghosts: ti.template(), n):
         ti.loop_config(serialize=self.serial)
         for k in range(n):
             i = ghosts.src[k]
@@ -113,6 +121,10 @@ class MirrorWalls:
         """The gradient pass's fields of a ghost (core/gradients.py), mirrored: with R = diag(+-1) the
         reflection, p_g(y) = p(R y) gives grad p_g = R grad p, and v_g(y) = R v(R y) gives
         grad v_g = R (grad v) R."""
+        self.fill_gradients_loops(reals, ghosts, n)
+
+    @ti.func
+    def fill_gradients_loops(self, reals: ti.template(), ghosts: ti.template(), n):
         ti.loop_config(serialize=self.serial)
         for k in range(n):
             i = ghosts.src[k]
@@ -127,6 +139,10 @@ class MirrorWalls:
     @ti.kernel
     def fill_state(self, reals: ti.template(), ghosts: ti.template(), n: ti.i32):
         """What the force pass reads of a ghost: the source's velocity (normal reversed), rho, p, c, h."""
+        self.fill_state_loops(reals, ghosts, n)
+
+    @ti.func
+    def fill_state_loops(self, reals: ti.template(), ghosts: ti.template(), n):
         ti.loop_config(serialize=self.serial)
         for k in range(n):
             i = ghosts.src[k]

@@ -1,0 +1,74 @@
+"""A time step in three kernel launches, for small N on the CPU (docs/performance.md §2c).
+
+Each `@ti.kernel` call from Python costs 20-50 µs on this machine kind before any work is done (argument
+extraction, the launch context, the return values), and a step of `Simulation` makes about 14 of them. At
+small N, where the light loops and even the pair passes run serially (core/loops.py), that is most of a
+step: Sod with 1000 particles spent ~0.65 ms of its 1.0 ms step in Python. Here the same loops, the `_loops`
+functions that the separate kernels also call, are composed into three kernels:
+
+  advance   kick-drift (wall crossings counted in `counts`), binning and gather of the reals, ghost
+            generation; returns the ghosts needed
+  evaluate  ghost binning, ghost geometry, [the per-cell reach,] density + EOS, ghost state, [gradients and
+            their ghost copies (fallbacks counted in `counts`),] force pass
+  finish    second kick with the failure check, the next time step into `dt_next` [and adaptive h];
+            returns the first bad particle or -1
+
+in the same order as the separate kernels, so a fused step gives the same bits as an unfused one (test:
+tests/test_neighbours.py::test_fused_step_changes_no_bit). Between the kernels Python only decides what the
+separate path decides too: more ghosts than their capacity (grow and generate again, then evaluate).
+What crosses into Python is kept small, since arguments and return values cost too (measured per call: a
+kernel with no argument 11 µs, each float argument ~2.5 µs, an i32 return ~6 µs, an f64 return ~14 µs, a
+vector argument of 8 floats ~45 µs, each `@ti.data_oriented` object passed as a `ti.template()` argument
+~15 µs (Taichi's argument checks go through its slow attribute lookup); a 0-d field read ~5 µs): the three
+kernels are closures over the particle sets and the step's objects (built again if the ghosts grow), the
+cell geometry is set by its own kernel when it changes (for adaptive h only when h crosses a power of
+2^(1/8), simulation.py), and the counters accumulate in a field.
+
+Used where the light loops are serial (`light_serial`) and the sums are plain floats: exact sums re-run a
+pass whose units do not fit (core/sums.py), a decision Python takes between the passes.
+"""
+import taichi as ti
+
+
+class FusedStep:
+    """The three kernels over `reals` and `ghosts` (a new FusedStep when the ghosts are replaced)."""
+
+    def __init__(self, *, reals, ghosts, integrator, grid, walls, passes, gradients, check, support, h_max, h_min,
+                 counts=None):
+        support = float(support)  # the kernel's support in units of h (a compile-time number)
+        self.ghosts = ghosts
+        # wall crossings, gradient fallbacks: summed over the run (kept when the ghosts grow)
+        self.counts = ti.field(ti.i64, shape=2) if counts is None else counts
+        self.dt_next = ti.field(float, shape=())
+        counts, dt_next = self.counts, self.dt_next
+        has_gradients = gradients is not None
+        g = grid
+
+        @ti.kernel
+        def advance(dt: float, radius: float) -> ti.i32:
+            counts[0] += integrator.kick_drift_loops(reals, walls, dt)
+            g.bin_loops(reals.x, reals.n, g.cell, g.count, g.start, g.order)
+            reals.gather_loops(g.order)
+            return walls.generate_loops(reals, ghosts, radius)
+
+        @ti.kernel
+        def evaluate(n: ti.i32):
+            g.bin_loops(ghosts.x, n, ghosts.cell, g.gcount, g.gstart, ghosts.order)
+            g.gather_ghosts_loops(ghosts, n)
+            walls.fill_geometry_loops(reals, ghosts, n)
+            if ti.static(g.variable_reach):
+                g.reach_serial_loops(reals, ghosts, n, support)
+            passes.density_loops(reals, ghosts)
+            walls.fill_state_loops(reals, ghosts, n)
+            if ti.static(has_gradients):
+                counts[1] += gradients.run_loops(reals, ghosts)
+                walls.fill_gradients_loops(reals, ghosts, n)
+            passes.force_loops(reals, ghosts)
+
+        @ti.kernel
+        def finish(dt: float, cfl: float) -> ti.i32:
+            bad = integrator.kick_loops(reals, check, dt)
+            dt_next[None] = passes.finish_step_loops(reals, integrator, cfl, h_max, h_min)
+            return bad
+
+        self.advance, self.evaluate, self.finish = advance, evaluate, finish
