@@ -140,7 +140,9 @@ class PairSums:
         units); the units are then set from this pass's largest terms. Always False for float sums."""
         if not self.exact:
             return False
-        top = self.top.to_numpy().view(np.float64 if is_f64() else np.float32).astype(np.float64)
+        # element reads: ~5 us each, against ~200 us for a to_numpy (a kernel launch with an array argument)
+        bits = np.array([self.top[k] for k in range(len(self.names))], np.int64 if is_f64() else np.int32)
+        top = bits.view(np.float64 if is_f64() else np.float32).astype(np.float64)
         again = False
         for k, m in enumerate(top):
             if not math.isfinite(m) or m == 0.0:
