@@ -223,3 +223,34 @@ def test_every_scene_runs_two_steps(tmp_path, scene, renderer):
         from tisph.output.video import probe
         n_frames, size = probe(tmp_path / "riemann_pressure.mp4")
         assert n_frames == 2 and size[0] % 2 == 0  # the t = 0 frame and the frame at the stop
+
+
+def test_uniform_h_path_changes_no_bit():
+    # Given the implosion at n = 31 (one h for every particle, constant h: the pair passes take hbar_ij = h_i,
+    # passes.py `hbar`), run with the exact sums and IEEE arithmetic of the CLI, once on that path and once
+    # on the general hbar_ij = (h_i + h_j)/2, for a method without and one with the gradient pass,
+    code = """
+import sys, numpy as np
+from tisph import backend
+import tisph.core.simulation as simulation
+from tisph.scene import SCENES_DIR, load_scene
+backend.init("cpu", "f64", fast_math=False)
+sc = load_scene(SCENES_DIR / "implosion.py")
+for method in ("riemann", "riemann-muscl"):
+    out = []
+    for uniform in (True, False):
+        simulation.UNIFORM_H_PATH = uniform
+        cfg = sc.resolve([("n", 31)])
+        sim = simulation.Simulation(cfg, sc.initial_state(cfg), method=method)
+        assert sim.uniform_h == uniform
+        for _ in range(30):
+            sim.step(sim.dt)
+        out.append(sim.state())
+    for key in ("x", "v", "u", "rho"):
+        assert np.array_equal(out[0][key], out[1][key]), (method, key)
+print("same bits")
+"""
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
+    # Then both give the same bits (h_i = h_j exactly, so (h_i + h_j)/2 = h_i: only where the compiler can
+    # compute the kernel's h terms changes)
+    assert proc.returncode == 0 and "same bits" in proc.stdout, proc.stderr[-3000:]

@@ -22,8 +22,9 @@ from .sums import PairSums
 
 @ti.data_oriented
 class GradientPass:
-    def __init__(self, *, dim, kernel, grid, exact_sums=False, serial=False):
+    def __init__(self, *, dim, kernel, grid, exact_sums=False, serial=False, uniform_h=False):
         self.dim, self.kernel, self.grid = dim, kernel, grid
+        self.uniform_h = bool(uniform_h)  # one h for every particle and the whole run (Passes.hbar)
         self.serial = bool(serial)  # a very small pair count on the CPU: serial (core/loops.py)
         vec = ti.types.vector(dim, float)
         mat = ti.types.matrix(dim, dim, float)
@@ -36,7 +37,7 @@ class GradientPass:
         # fw != 0 is kept and the sums keep their bits; docs/performance.md §2)
         x_ij = si.x - src.x[j]
         r2 = x_ij.dot(x_ij)
-        hbar = 0.5 * (si.h + src.h[j])
+        hbar = si.h if ti.static(self.uniform_h) else 0.5 * (si.h + src.h[j])  # as Passes.hbar
         rs = self.kernel.support * hbar * (1.0 + 1e-6)
         if r2 < rs * rs:
             self._terms(si, src, j, x_ij, r2, hbar, acc)

@@ -14,10 +14,12 @@ from .sums import PairSums
 @ti.data_oriented
 class Passes:
     def __init__(self, *, dim, kernel, eos, method, grid, adaptive_h=False, eta_h=1.3, exact_sums=False,
-                 serial=False):
-        """`serial`: the pair passes run serially (a very small pair count on the CPU, core/loops.py)."""
+                 serial=False, uniform_h=False):
+        """`serial`: the pair passes run serially (a very small pair count on the CPU, core/loops.py);
+        `uniform_h`: every particle has the same h for the whole run (see `hbar`)."""
         self.dim, self.kernel, self.eos, self.method, self.grid = dim, kernel, eos, method, grid
         self.serial = bool(serial)
+        self.uniform_h = bool(uniform_h)
         self.adaptive_h, self.eta_h = bool(adaptive_h), float(eta_h)
         vec = ti.types.vector(dim, float)
         self.extra = dict(method.pair_fields())  # per-particle fields the method's pair hook reads
@@ -34,11 +36,20 @@ class Passes:
         return self.view(x=s.x[j], v=s.v[j], m=s.m[j], rho=s.rho[j], p=s.p[j], c=s.c[j], h=s.h[j],
                          **{name: s.pair[name][j] for name in self.extra})
 
+    @ti.func
+    def hbar(self, si: ti.template(), src: ti.template(), j):
+        """hbar_ij = (h_i + h_j)/2 (physics.md §1). With one h for every particle and the whole run
+        (`uniform_h`: constant h, equal initial h; ghosts copy their sources' h) that is h_i exactly, which
+        the compiler can then take out of the neighbour loop with everything computed from it (1/h, the
+        kernel's normalisation, the support): the same bits, density pass +14-20 %, force +5-12 %
+        (benchmarks/NOTES.md)."""
+        return si.h if ti.static(self.uniform_h) else 0.5 * (si.h + src.h[j])
+
     # ------------------------------------------------------------------ density, eq. (1)
     @ti.func
     def _density_hook(self, si: ti.template(), src: ti.template(), j, acc: ti.template()):
         d = si.x - src.x[j]
-        self.rho_sum.add(acc, "rho", src.m[j] * self.kernel.w(d.dot(d), 0.5 * (si.h + src.h[j])))
+        self.rho_sum.add(acc, "rho", src.m[j] * self.kernel.w(d.dot(d), self.hbar(si, src, j)))
 
     @ti.kernel
     def density(self, reals: ti.template(), ghosts: ti.template()):
@@ -94,7 +105,7 @@ class Passes:
             # pair's fields (about half of them, docs/performance.md §2); a hair wide, so that no pair with
             # fw != 0 is skipped and the sums keep their bits
             d = si.x - src.x[j]
-            rs = self.kernel.support * 0.5 * (si.h + src.h[j]) * (1.0 + 1e-6)
+            rs = self.kernel.support * self.hbar(si, src, j) * (1.0 + 1e-6)
             if d.dot(d) < rs * rs:
                 self._force_terms(si, src, j, acc)
         else:
@@ -105,7 +116,7 @@ class Passes:
         sj = self.load(src, j)
         x_ij = si.x - sj.x
         r2 = x_ij.dot(x_ij)
-        hbar = 0.5 * (si.h + sj.h)
+        hbar = self.hbar(si, src, j)
         inv_r = ti.select(r2 > 0.0, 1.0 / ti.sqrt(ti.select(r2 > 0.0, r2, 1.0)), 0.0)
         fw = self.kernel.f_inv_r(r2, inv_r, hbar)  # grad_i W_ij = fw x_ij; exactly 0 beyond the support
         inside = (r2 > 0.0) & (fw != 0.0)  # neighbours j != i inside the support
@@ -142,7 +153,7 @@ class Passes:
     def _pair_count_hook(self, si: ti.template(), src: ti.template(), j, acc: ti.template()):
         d = si.x - src.x[j]
         r2 = d.dot(d)
-        rs = self.kernel.support * 0.5 * (si.h + src.h[j])
+        rs = self.kernel.support * self.hbar(si, src, j)
         acc += ti.select((r2 < rs * rs) & (r2 > 0.0), 1, 0)
 
     @ti.kernel

@@ -26,6 +26,7 @@ from .walls import MirrorWalls
 
 
 FUSE_STEPS = True  # small N on the CPU with float sums: a step in three launches (core/fused_step.py)
+UNIFORM_H_PATH = True  # one h everywhere, for the whole run: hbar_ij = h_i in the pair passes (passes.py `hbar`)
 
 
 def _power_of_root2(x, up):
@@ -53,6 +54,8 @@ class Simulation:
         self.reals = RealParticles(cfg.dim, self.n, self.extra, serial=self.serial)
         self.reals.load(x=st["x"], v=st["v"], m=st["m"], u=st["u"], h=st["h"])
         self.adaptive = cfg.h_mode == "adaptive"
+        # one h for every particle and the whole run: the pair passes use h_i for hbar_ij (passes.py `hbar`)
+        self.uniform_h = UNIFORM_H_PATH and not self.adaptive and bool(np.all(st["h"] == st["h"][0]))
         self.h_max = float(st["h"].max())
         self.h_min = float(st["h"].min())
         self._h_max = ti.field(float, shape=())
@@ -71,9 +74,10 @@ class Simulation:
         self.exact_sums = cfg.sums == "exact"  # order-independent neighbour sums (core/sums.py)
         self.passes = Passes(dim=cfg.dim, kernel=self.kernel, eos=self.eos, method=self.method,
                              grid=self.grid, adaptive_h=self.adaptive, eta_h=cfg.eta_h,
-                             exact_sums=self.exact_sums, serial=pair_serial(self.n, cfg.dim))
+                             exact_sums=self.exact_sums, serial=pair_serial(self.n, cfg.dim),
+                             uniform_h=self.uniform_h)
         self.gradients = (GradientPass(dim=cfg.dim, kernel=self.kernel, grid=self.grid, exact_sums=self.exact_sums,
-                                       serial=pair_serial(self.n, cfg.dim))
+                                       serial=pair_serial(self.n, cfg.dim), uniform_h=self.uniform_h)
                           if self.method.needs_gradients else None)
         self._fallbacks = 0  # particles that used the plain SPH gradient (core/gradients.py), summed
         self.integrator = Leapfrog(serial=self.serial)
