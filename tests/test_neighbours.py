@@ -150,12 +150,17 @@ def test_serial_loops_change_no_bit(cpu64, monkeypatch, dim, h_mode):
         assert np.array_equal(out[True][key], out[False][key]), key
 
 
-@pytest.mark.parametrize("dim,h_mode,method", [(1, "adaptive", "riemann"), (2, "constant", "classic"),
-                                               (2, "adaptive", "riemann-muscl")])
-def test_fused_step_changes_no_bit(cpu64, monkeypatch, dim, h_mode, method):
-    # Given the same walled random state stepped with the fused three-launch step (small N on the CPU, float
-    # sums: core/fused_step.py) and with the separate kernels, the fused run's ghosts shrunk to capacity 1
-    # after two steps (so that a fused step must grow them and generate them again),
+@pytest.mark.parametrize("dim,h_mode,method,sums", [(1, "adaptive", "riemann", "float"),
+                                                    (2, "constant", "classic", "float"),
+                                                    (2, "adaptive", "riemann-muscl", "float"),
+                                                    (2, "constant", "riemann", "exact"),
+                                                    (2, "adaptive", "riemann-muscl", "exact")])
+def test_fused_step_changes_no_bit(cpu64, monkeypatch, dim, h_mode, method, sums):
+    # Given the same walled random state stepped with the fused three-launch step (small N on the CPU:
+    # core/fused_step.py; with exact sums a step whose pass units change is done again from its saved start)
+    # and with the separate kernels, the fused run's ghosts shrunk to capacity 1 after two steps (so that a
+    # fused step must grow them and generate them again), and in the exact runs the velocities scaled by 40
+    # after three steps (the force terms grow 1600x: their units must change, core/sums.py),
     import dataclasses
     import tisph.core.simulation as simulation
     from tisph.core.particles import GhostParticles
@@ -165,12 +170,15 @@ def test_fused_step_changes_no_bit(cpu64, monkeypatch, dim, h_mode, method):
             monkeypatch.setattr(simulation, "FUSE_STEPS", False)
         cfg, state = random_box_state(dim, 300 if dim == 1 else 14, seed=4, walls=True, h_spread=0.2,
                                       method=method)
-        sim = Simulation(dataclasses.replace(cfg, h_mode=h_mode), state)
+        sim = Simulation(dataclasses.replace(cfg, h_mode=h_mode, sums=sums), state)
         assert sim.fuse == fused
         for k in range(6):
             if k == 2 and fused:
                 sim.ghosts = GhostParticles(sim.dim, 1, sim.extra)
-            sim.step(sim.dt)
+            if k == 3 and sums == "exact":
+                sim.reals.v.from_numpy(40.0 * sim.reals.v.to_numpy())
+                sim.reals.a.from_numpy(0.0 * sim.reals.a.to_numpy())  # a clean restart of the kicks
+            sim.step(min(sim.dt, 1e-4))
         out[fused] = (sim.state(), sim.dt, sim.wall_crossings, sim.n_ghosts, sim.gradient_fallbacks)
     # Then every field, the next time step and the counters are equal, bit for bit
     for key in ("x", "v", "u", "rho", "h", "a", "du", "ident"):

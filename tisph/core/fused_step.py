@@ -24,8 +24,12 @@ kernels are closures over the particle sets and the step's objects (built again 
 cell geometry is set by its own kernel when it changes (for adaptive h only when h crosses a power of
 2^(1/8), simulation.py), and the counters accumulate in a field.
 
-Used where the light loops are serial (`light_serial`) and the sums are plain floats: exact sums re-run a
-pass whose units do not fit (core/sums.py), a decision Python takes between the passes.
+Used where the light loops are serial (`light_serial`). Exact sums re-run a pass whose units do not fit
+its terms (core/sums.py), a decision the separate kernels take between the passes; here Python checks
+the passes' units after the step, in pass order, and if one must change the step is done again from the
+state saved at the top of `advance` (`saved`, `restore`), the later passes keeping their units: the same
+sequence of pass evaluations as the separate kernels, so the same bits. That happens in the first steps
+and where the flow changes 16x, not in a step of a settled run.
 """
 import taichi as ti
 
@@ -34,7 +38,7 @@ class FusedStep:
     """The three kernels over `reals` and `ghosts` (a new FusedStep when the ghosts are replaced)."""
 
     def __init__(self, *, reals, ghosts, integrator, grid, walls, passes, gradients, check, support, h_max, h_min,
-                 counts=None):
+                 counts=None, saved=None):
         support = float(support)  # the kernel's support in units of h (a compile-time number)
         self.ghosts = ghosts
         # wall crossings, gradient fallbacks: summed over the run (kept when the ghosts grow)
@@ -43,9 +47,17 @@ class FusedStep:
         counts, dt_next = self.counts, self.dt_next
         has_gradients = gradients is not None
         g = grid
+        # exact sums: the state at the top of a step (the permuted fields and the counters), for a re-run
+        self.saved = saved if saved is not None or not passes.rho_sum.exact else _saved_like(reals)
+        keep = self.saved is not None
+        saved = self.saved
 
         @ti.kernel
         def advance(dt: float, radius: float) -> ti.i32:
+            if ti.static(keep):
+                _copy_loops(reals.permuted, saved[0], reals.n, integrator.serial)
+                for k in ti.static(range(2)):
+                    saved[1][k] = counts[k]
             counts[0] += integrator.kick_drift_loops(reals, walls, dt)
             g.bin_loops(reals.x, reals.n, g.cell, g.count, g.start, g.order)
             reals.gather_loops(g.order)
@@ -72,3 +84,27 @@ class FusedStep:
             return bad
 
         self.advance, self.evaluate, self.finish = advance, evaluate, finish
+        self.restore = None
+        if keep:
+            @ti.kernel
+            def restore():
+                _copy_loops(saved[0], reals.permuted, reals.n, integrator.serial)
+                for k in ti.static(range(2)):
+                    counts[k] = saved[1][k]
+
+            self.restore = restore
+
+
+def _saved_like(reals):
+    """Fields like reals.permuted (and two counters) to keep a step's starting state in."""
+    fields = [ti.Vector.field(f.n, f.dtype, shape=reals.n) if isinstance(f, ti.MatrixField)
+              else ti.field(f.dtype, shape=reals.n) for f in reals.permuted]
+    return fields, ti.field(ti.i64, shape=2)
+
+
+@ti.func
+def _copy_loops(src: ti.template(), dst: ti.template(), n, serial: ti.template()):
+    ti.loop_config(serialize=serial)
+    for i in range(n):
+        for f in ti.static(range(len(src))):
+            dst[f][i] = src[f][i]

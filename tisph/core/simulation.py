@@ -90,7 +90,7 @@ class Simulation:
         self.n_ghosts = 0
         self._grid_key = None  # (largest support, cell width) the grid was last set for
         # small N on the CPU with float sums: a step in three launches (core/fused_step.py), same bits
-        self.fuse = FUSE_STEPS and self.serial and not self.exact_sums
+        self.fuse = FUSE_STEPS and self.serial
         self.fused = None  # built for the ghosts in use (_fused_for)
         self._prime()
 
@@ -134,7 +134,8 @@ class Simulation:
             self.fused = FusedStep(reals=self.reals, ghosts=ghosts, integrator=self.integrator, grid=self.grid,
                                    walls=self.walls, passes=self.passes, gradients=self.gradients,
                                    check=self.check, support=self.kernel.support, h_max=self._h_max,
-                                   h_min=self._h_min, counts=None if self.fused is None else self.fused.counts)
+                                   h_min=self._h_min, counts=None if self.fused is None else self.fused.counts,
+                                   saved=None if self.fused is None else self.fused.saved)
 
     def _evaluate(self):
         """Density + EOS, ghost state, [gradients,] force pass, for the current positions and predicted v, u."""
@@ -194,15 +195,37 @@ class Simulation:
         state, as first_bad does."""
         radius, key = self._support_and_width()
         self._set_grid(key)
+        reruns = self._no_reruns()
         while True:
-            self._fused_for(self.ghosts)
-            n = self.fused.advance(0.0, radius)
-            if n <= self.ghosts.capacity:
+            while True:
+                self._fused_for(self.ghosts)
+                n = self.fused.advance(0.0, radius)
+                if n <= self.ghosts.capacity:
+                    break
+                self.ghosts = GhostParticles(self.dim, 2 * n, self.extra)  # grow and rebuild: never drop a ghost
+            self.n_ghosts = n
+            self.fused.evaluate(n)
+            if not self._units_changed(reruns):
                 break
-            self.ghosts = GhostParticles(self.dim, 2 * n, self.extra)  # grow and rebuild: never drop a ghost
-        self.n_ghosts = n
-        self.fused.evaluate(n)
+            self.fused.restore()  # the counters as before (with dt = 0 the state is unchanged anyway)
         self._fused_finish(self.fused.finish(0.0, self.cfg.cfl))
+
+    def _no_reruns(self):
+        return [0] * len(self._sums())
+
+    def _units_changed(self, reruns):
+        """After a fused evaluation with exact sums: settle the passes' units in pass order (density,
+        [gradients,] force) up to the first that changed, at most twice each as `_summed` does; True if one
+        did (that pass and the later ones must run again, the later keeping their units)."""
+        if not self.exact_sums:
+            return False
+        in_order = [self.passes.rho_sum] + ([self.gradients.sums] if self.gradients is not None else []) + \
+            [self.passes.force_sum]
+        for k, sums in enumerate(in_order):
+            if reruns[k] < 2 and sums.settle():
+                reruns[k] += 1
+                return True
+        return False
 
     def _fused_finish(self, bad):
         self._raise_if_failed(bad)
@@ -215,14 +238,19 @@ class Simulation:
         """`step` in three launches (core/fused_step.py): the same loops in the same order."""
         radius, key = self._support_and_width()
         self._set_grid(key)
-        self._fused_for(self.ghosts)
-        n = self.fused.advance(dt, radius)
-        if n > self.ghosts.capacity:  # grow and retry: never drop a ghost
-            self.ghosts = GhostParticles(self.dim, 2 * n, self.extra)
-            n = self.walls.generate(self.reals, self.ghosts, radius)
+        reruns = self._no_reruns()
+        while True:
             self._fused_for(self.ghosts)
-        self.n_ghosts = n
-        self.fused.evaluate(n)
+            n = self.fused.advance(dt, radius)
+            if n > self.ghosts.capacity:  # grow and retry: never drop a ghost
+                self.ghosts = GhostParticles(self.dim, 2 * n, self.extra)
+                n = self.walls.generate(self.reals, self.ghosts, radius)
+                self._fused_for(self.ghosts)
+            self.n_ghosts = n
+            self.fused.evaluate(n)
+            if not self._units_changed(reruns):
+                break
+            self.fused.restore()  # exact sums: a pass's units changed, so the step again from its start
         bad = self.fused.finish(dt, self.cfg.cfl)
         self.t += dt
         self.steps += 1
