@@ -26,7 +26,7 @@ cell geometry is set by its own kernel when it changes (for adaptive h only when
 
 Used where the light loops are serial (`light_serial`). Exact sums re-run a pass whose units do not fit
 its terms (core/sums.py), a decision the separate kernels take between the passes; here Python checks
-the passes' units after the step, in pass order, and if one must change the step is done again from the
+the passes' units after `evaluate`, in pass order, and if one must change the step is done again from the
 state saved at the top of `advance` (`saved`, `restore`), the later passes keeping their units: the same
 sequence of pass evaluations as the separate kernels, so the same bits. That happens in the first steps
 and where the flow changes 16x, not in a step of a settled run.

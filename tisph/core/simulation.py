@@ -25,7 +25,7 @@ from .passes import Passes
 from .walls import MirrorWalls
 
 
-FUSE_STEPS = True  # small N on the CPU with float sums: a step in three launches (core/fused_step.py)
+FUSE_STEPS = True  # small N on the CPU: a step in three launches (core/fused_step.py)
 UNIFORM_H_PATH = True  # one h everywhere, for the whole run: hbar_ij = h_i in the pair passes (passes.py `hbar`)
 
 
@@ -89,7 +89,7 @@ class Simulation:
         self._crossings = 0  # particles reflected at a wall so far (walls.py, "Crossing")
         self.n_ghosts = 0
         self._grid_key = None  # (largest support, cell width) the grid was last set for
-        # small N on the CPU with float sums: a step in three launches (core/fused_step.py), same bits
+        # small N on the CPU: a step in three launches (core/fused_step.py), the same bits
         self.fuse = FUSE_STEPS and self.serial
         self.fused = None  # built for the ghosts in use (_fused_for)
         self._prime()
