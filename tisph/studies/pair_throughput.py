@@ -121,6 +121,10 @@ def run_one(a):
                h_over_dx=1.3, arch=info["arch"], taichi=info["taichi"], fast_math=bool(cfg.fast_math),
                offline_cache=bool(cfg.offline_cache), tisph_path=str(Path(tisph.__file__).parent))
     if a.compile_only:
+        # the pass kernels themselves (below 20 000 particles a fused step runs them inside its own kernels,
+        # core/fused_step.py): the IR scan looks for these
+        sim.passes.density(sim.reals, sim.ghosts)
+        sim.passes.force(sim.reals, sim.ghosts)
         row.update(t_sim_init_s=t_sim_init, t_warm_steps_s=warm, pairs=int(sim.count_pairs()))
         print(json.dumps(row), flush=True)
         return
