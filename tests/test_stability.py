@@ -132,3 +132,33 @@ def test_radial_problems_in_the_sweep(cpu64):
     assert 0 < fail["t_reached"] < 1e-2 and "shock_radius" not in fail
     sed = rows[("sedov", "riemann")]
     assert sed["status"] == "completed" and abs(sed["shock_radius_error"]) < 0.2 and sed["energy_drift"] < 1e-3
+
+
+def test_state_summary_matches_the_numpy_minima_and_totals(cpu64):
+    # Given a walled random 2D state stepped a few times (particles re-sorted into cell order) with one
+    # particle's u set to NaN (the tracker skips non-finite values, as Tracker.observe does),
+    from support import random_box_state
+    from tisph.core.simulation import Simulation
+    from tisph.core.summary import StateSummary
+    cfg, state = random_box_state(2, 12, seed=2, walls=True)
+    sim = Simulation(cfg, state)
+    for _ in range(3):
+        sim.step(sim.dt)
+    rho_u = sim.reals.to_numpy(("rho", "u"))
+    # When the one-launch summary (core/summary.py) is taken, before and after the NaN,
+    summary = StateSummary(sim.reals, sim.eos)
+    rho, p, u, energy = summary()
+    # Then its minima of the stored rho and u are the NumPy minima exactly, p = (gamma - 1) rho u to one
+    # rounding (fast-math may order the two products differently), and its energy is Simulation.totals' to
+    # round-off (both sum the same per-particle energies pairwise in scene order; only a fused multiply-add
+    # in |v|^2 may differ, by one rounding of each term)
+    assert rho == rho_u["rho"].min() and u == rho_u["u"].min()
+    p_np = sim.eos.pressure_np(rho_u["rho"], rho_u["u"]).min()
+    assert abs(p - p_np) <= 4e-16 * p_np
+    assert abs(energy - sim.totals()["energy"]) <= 1e-15 * abs(energy)
+    bad = rho_u["u"].copy()
+    bad[5] = np.nan
+    sim.reals.u.from_numpy(bad)
+    rho2, p2, u2, _ = summary()
+    finite = np.delete(bad, 5)
+    assert u2 == finite.min() and rho2 == rho

@@ -54,6 +54,7 @@ import numpy as np
 from .. import backend
 from ..analysis.metrics import mirror_partners, mirror_position_error, relative_change, symmetry_error
 from ..core.simulation import Simulation
+from ..core.summary import StateSummary
 from ..errors import SimulationFailure, StepLimitReached, TisphError
 from ..physics.methods import METHODS
 from ..reports.tube import state_errors
@@ -92,6 +93,7 @@ class Tracker:
         self.eos = sim.eos
         self.min = dict(rho=np.inf, p=np.inf, u=np.inf)
         self.t, self.energy = [], []
+        self.summary = StateSummary(sim.reals, sim.eos)  # one launch a step (core/summary.py)
         self(sim)
 
     def observe(self, rho, u):
@@ -102,10 +104,11 @@ class Tracker:
                 self.min[key] = min(self.min[key], float(q.min()))
 
     def __call__(self, sim):
-        d = sim.reals.to_numpy(("rho", "u"))
-        self.observe(d["rho"], d["u"])
+        rho, p, u, energy = self.summary()
+        for key, q in (("rho", rho), ("p", p), ("u", u)):
+            self.min[key] = min(self.min[key], q)
         self.t.append(sim.t)
-        self.energy.append(sim.totals()["energy"])
+        self.energy.append(energy)
 
     def drift(self):
         e = np.asarray(self.energy)
