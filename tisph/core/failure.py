@@ -10,27 +10,28 @@ import taichi as ti
 from ..backend import is_f64
 
 
+@ti.func
+def is_finite(q):
+    """Not inf or NaN, from the exponent bits (all ones), so that fast-math cannot fold the test away."""
+    ok = True
+    if ti.static(is_f64()):
+        ok = ((ti.bit_cast(q, ti.i64) >> 52) & 0x7FF) != 0x7FF
+    else:
+        ok = ((ti.bit_cast(q, ti.i32) >> 23) & 0xFF) != 0xFF
+    return ok
+
+
 @ti.data_oriented
 class FailureCheck:
     def __init__(self, box):
         self.dim, self.lo, self.hi, self.walls = box.dim, list(box.lo), list(box.hi), box.walls
 
     @ti.func
-    def _finite(self, q):
-        """Not inf or NaN, from the exponent bits (all ones), so that fast-math cannot fold the test away."""
-        ok = True
-        if ti.static(is_f64()):
-            ok = ((ti.bit_cast(q, ti.i64) >> 52) & 0x7FF) != 0x7FF
-        else:
-            ok = ((ti.bit_cast(q, ti.i32) >> 23) & 0xFF) != 0xFF
-        return ok
-
-    @ti.func
     def is_bad(self, r: ti.template(), i):
-        ok = self._finite(r.rho[i]) & self._finite(r.u[i]) & self._finite(r.p[i])
+        ok = is_finite(r.rho[i]) & is_finite(r.u[i]) & is_finite(r.p[i])
         ok = ok & (r.rho[i] > 0.0) & (r.u[i] >= 0.0) & (r.p[i] >= 0.0)
         for d in ti.static(range(self.dim)):
-            ok = ok & self._finite(r.x[i][d]) & self._finite(r.v[i][d])
+            ok = ok & is_finite(r.x[i][d]) & is_finite(r.v[i][d])
             if ti.static(self.walls[d]):
                 ok = ok & (r.x[i][d] >= self.lo[d]) & (r.x[i][d] <= self.hi[d])
         return not ok

@@ -17,6 +17,7 @@ Gather only (docs/design.md rule 8): no atomics on floats, bitwise deterministic
 """
 import taichi as ti
 
+from .passes import may_interact, pair_h
 from .sums import PairSums
 
 
@@ -24,7 +25,7 @@ from .sums import PairSums
 class GradientPass:
     def __init__(self, *, dim, kernel, grid, exact_sums=False, serial=False, uniform_h=False):
         self.dim, self.kernel, self.grid = dim, kernel, grid
-        self.uniform_h = bool(uniform_h)  # one h for every particle and the whole run (Passes.hbar)
+        self.uniform_h = bool(uniform_h)  # one h for every particle and the whole run (passes.pair_h)
         self.serial = bool(serial)  # a very small pair count on the CPU: serial (core/loops.py)
         vec = ti.types.vector(dim, float)
         mat = ti.types.matrix(dim, dim, float)
@@ -33,13 +34,11 @@ class GradientPass:
 
     @ti.func
     def _hook(self, si: ti.template(), src: ti.template(), j, acc: ti.template()):
-        # twelve sums a pair: skip the candidates beyond the support first (a hair wide, so every pair with
-        # fw != 0 is kept and the sums keep their bits; docs/performance.md §2)
+        # twelve sums a pair: skip the candidates beyond the support first (docs/performance.md §2)
         x_ij = si.x - src.x[j]
         r2 = x_ij.dot(x_ij)
-        hbar = si.h if ti.static(self.uniform_h) else 0.5 * (si.h + src.h[j])  # as Passes.hbar
-        rs = self.kernel.support * hbar * (1.0 + 1e-6)
-        if r2 < rs * rs:
+        hbar = pair_h(si, src, j, self.uniform_h)
+        if may_interact(self.kernel, r2, hbar):
             self._terms(si, src, j, x_ij, r2, hbar, acc)
 
     @ti.func

@@ -7,7 +7,8 @@ loops, so at the main job's N = 6561 they cost ~2 ms of a 10 ms step and in 1D (
 Below SERIAL_BELOW elements these loops are serialized (a compile-time choice per object: `serial`).
 The pair passes are serialized only where their whole work is of the order of that start cost: fewer than
 SERIAL_PAIRS_BELOW pair evaluations a pass (`pair_serial`; Sod, 1000 particles x ~10 neighbours: density
-0.11 ms and force 0.15 ms serial against 0.33 and 0.32 ms parallel on two threads, 1.51 -> 1.00 ms a step). On a GPU a serial loop would run on one thread, so there they never are.
+0.11 ms and force 0.15 ms serial against 0.33 and 0.32 ms parallel on two threads, 1.51 -> 1.00 ms a step).
+On a GPU a serial loop would run on one thread, so there they never are.
 Serial loops are deterministic, like the parallel ones (no float atomics in either).
 """
 SERIAL_BELOW = 20000

@@ -11,6 +11,23 @@ from ..backend import float_bits_int
 from .sums import PairSums
 
 
+@ti.func
+def pair_h(si: ti.template(), src: ti.template(), j, uniform: ti.template()):
+    """hbar_ij = (h_i + h_j)/2 (physics.md §1). With one h for every particle and the whole run (`uniform`:
+    constant h, equal initial h; ghosts copy their sources' h) that is h_i exactly, which the compiler can then
+    take out of the neighbour loop with everything computed from it (1/h, the kernel's normalisation, the
+    support): the same bits, density pass +14-20 %, force +5-12 % (benchmarks/NOTES.md)."""
+    return si.h if ti.static(uniform) else 0.5 * (si.h + src.h[j])
+
+
+@ti.func
+def may_interact(kernel: ti.template(), r2, hbar):
+    """r2 inside the kernel's support at hbar, tested a hair wide (1e-6), so that skipping the pairs that fail
+    it never drops a pair with F != 0 and the sums keep their bits (the costly hooks skip with it)."""
+    rs = kernel.support * hbar * (1.0 + 1e-6)
+    return r2 < rs * rs
+
+
 @ti.data_oriented
 class Passes:
     def __init__(self, *, dim, kernel, eos, method, grid, adaptive_h=False, eta_h=1.3, exact_sums=False,
@@ -38,12 +55,7 @@ class Passes:
 
     @ti.func
     def hbar(self, si: ti.template(), src: ti.template(), j):
-        """hbar_ij = (h_i + h_j)/2 (physics.md §1). With one h for every particle and the whole run
-        (`uniform_h`: constant h, equal initial h; ghosts copy their sources' h) that is h_i exactly, which
-        the compiler can then take out of the neighbour loop with everything computed from it (1/h, the
-        kernel's normalisation, the support): the same bits, density pass +14-20 %, force +5-12 %
-        (benchmarks/NOTES.md)."""
-        return si.h if ti.static(self.uniform_h) else 0.5 * (si.h + src.h[j])
+        return pair_h(si, src, j, self.uniform_h)
 
     # ------------------------------------------------------------------ density, eq. (1)
     @ti.func
@@ -102,11 +114,9 @@ class Passes:
     def _force_hook(self, si: ti.template(), src: ti.template(), j, acc: ti.template()):
         if ti.static(self.method.heavy_pair):
             # a costly hook (a second-order method): skip the candidates beyond the support before loading the
-            # pair's fields (about half of them, docs/performance.md §2); a hair wide, so that no pair with
-            # fw != 0 is skipped and the sums keep their bits
+            # pair's fields (about half of them, docs/performance.md §2)
             d = si.x - src.x[j]
-            rs = self.kernel.support * self.hbar(si, src, j) * (1.0 + 1e-6)
-            if d.dot(d) < rs * rs:
+            if may_interact(self.kernel, d.dot(d), self.hbar(si, src, j)):
                 self._force_terms(si, src, j, acc)
         else:
             self._force_terms(si, src, j, acc)

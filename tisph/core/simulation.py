@@ -122,7 +122,6 @@ class Simulation:
             self.ghosts = GhostParticles(self.dim, 2 * n, self.extra)
             n = self.walls.generate(self.reals, self.ghosts, radius)
         self.n_ghosts = n
-        self._fused_for(self.ghosts)
         self.grid.sort_ghosts(self.ghosts, n)
         self.walls.fill_geometry(self.reals, self.ghosts, n)
         if self.variable_reach:
@@ -140,6 +139,7 @@ class Simulation:
     def _evaluate(self):
         """Density + EOS, ghost state, [gradients,] force pass, for the current positions and predicted v, u."""
         if self.fuse:
+            self._fused_for(self.ghosts)
             self.fused.evaluate(self.n_ghosts)
             return
         self._summed(self.passes.density, self.passes.rho_sum)
@@ -193,52 +193,27 @@ class Simulation:
         """`_prime` with the fused kernels, which compiles them before the first step: with dt = 0 the kicks
         change nothing (integrate.py) but the second stores w = a.v, as store_work does, and checks the
         state, as first_bad does."""
-        radius, key = self._support_and_width()
-        self._set_grid(key)
-        reruns = self._no_reruns()
-        while True:
-            while True:
-                self._fused_for(self.ghosts)
-                n = self.fused.advance(0.0, radius)
-                if n <= self.ghosts.capacity:
-                    break
-                self.ghosts = GhostParticles(self.dim, 2 * n, self.extra)  # grow and rebuild: never drop a ghost
-            self.n_ghosts = n
-            self.fused.evaluate(n)
-            if not self._units_changed(reruns):
-                break
-            self.fused.restore()  # the counters as before (with dt = 0 the state is unchanged anyway)
+        self._fused_advance_evaluate(0.0)
         self._fused_finish(self.fused.finish(0.0, self.cfg.cfl))
-
-    def _no_reruns(self):
-        return [0] * len(self._sums())
-
-    def _units_changed(self, reruns):
-        """After a fused evaluation with exact sums: settle the passes' units in pass order (density,
-        [gradients,] force) up to the first that changed, at most twice each as `_summed` does; True if one
-        did (that pass and the later ones must run again, the later keeping their units)."""
-        if not self.exact_sums:
-            return False
-        in_order = [self.passes.rho_sum] + ([self.gradients.sums] if self.gradients is not None else []) + \
-            [self.passes.force_sum]
-        for k, sums in enumerate(in_order):
-            if reruns[k] < 2 and sums.settle():
-                reruns[k] += 1
-                return True
-        return False
-
-    def _fused_finish(self, bad):
-        self._raise_if_failed(bad)
-        self.dt = float(self.fused.dt_next[None])
-        if self.adaptive:
-            self.h_max = float(self._h_max[None])
-            self.h_min = float(self._h_min[None])
 
     def _fused_step(self, dt):
         """`step` in three launches (core/fused_step.py): the same loops in the same order."""
+        self._fused_advance_evaluate(dt)
+        bad = self.fused.finish(dt, self.cfg.cfl)
+        self.t += dt
+        self.steps += 1
+        self._fused_finish(bad)
+
+    def _fused_advance_evaluate(self, dt):
+        """The fused advance and evaluate. Too many ghosts: grow them and generate again, as `_neighbours`
+        does. Exact sums: settle the passes' units in pass order (density, [gradients,] force) up to the first
+        that changed, at most twice each as `_summed` does; if one did, the step again from its saved start
+        (that pass and the later ones run again, the later keeping their units)."""
         radius, key = self._support_and_width()
         self._set_grid(key)
-        reruns = self._no_reruns()
+        in_order = [self.passes.rho_sum] + ([self.gradients.sums] if self.gradients is not None else []) + \
+            [self.passes.force_sum]
+        reruns = [0] * len(in_order)
         while True:
             self._fused_for(self.ghosts)
             n = self.fused.advance(dt, radius)
@@ -248,13 +223,19 @@ class Simulation:
                 self._fused_for(self.ghosts)
             self.n_ghosts = n
             self.fused.evaluate(n)
-            if not self._units_changed(reruns):
-                break
-            self.fused.restore()  # exact sums: a pass's units changed, so the step again from its start
-        bad = self.fused.finish(dt, self.cfg.cfl)
-        self.t += dt
-        self.steps += 1
-        self._fused_finish(bad)
+            changed = next((k for k, sums in enumerate(in_order)
+                            if self.exact_sums and reruns[k] < 2 and sums.settle()), None)
+            if changed is None:
+                return
+            reruns[changed] += 1
+            self.fused.restore()
+
+    def _fused_finish(self, bad):
+        self._raise_if_failed(bad)
+        self.dt = float(self.fused.dt_next[None])
+        if self.adaptive:
+            self.h_max = float(self._h_max[None])
+            self.h_min = float(self._h_min[None])
 
     @property
     def wall_crossings(self):

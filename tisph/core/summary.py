@@ -7,7 +7,7 @@ compensated one would not survive fast-math), so the energy does not depend on t
 neighbour sort chose; one copy to the host instead of five."""
 import taichi as ti
 
-from ..backend import is_f64
+from .failure import is_finite
 
 
 @ti.data_oriented
@@ -17,16 +17,6 @@ class StateSummary:
         self.slot = ti.field(ti.i32, shape=reals.n)  # memory index of the scene's particle k
         self.out = ti.field(ti.f64, shape=3)         # min rho, min p, min u
         self.energy = ti.field(ti.f64, shape=reals.n)  # m (u + |v|^2/2) of the scene's particle k
-
-    @ti.func
-    def _finite(self, q):
-        """Not inf or NaN, from the exponent bits (fast-math cannot fold the test away; core/failure.py)."""
-        ok = True
-        if ti.static(is_f64()):
-            ok = ((ti.bit_cast(q, ti.i64) >> 52) & 0x7FF) != 0x7FF
-        else:
-            ok = ((ti.bit_cast(q, ti.i32) >> 23) & 0xFF) != 0xFF
-        return ok
 
     @ti.kernel
     def _run(self):
@@ -42,7 +32,7 @@ class StateSummary:
             rho, u = r.rho[i], r.u[i]
             p = self.eos.pressure(rho, u)
             for q, val in ti.static(enumerate((rho, p, u))):
-                if self._finite(val):
+                if is_finite(val):
                     self.out[q] = ti.min(self.out[q], ti.cast(val, ti.f64))
             v = ti.cast(r.v[i], ti.f64)
             self.energy[k] = ti.cast(r.m[i], ti.f64) * (ti.cast(u, ti.f64) + 0.5 * v.dot(v))
