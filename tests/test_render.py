@@ -146,15 +146,16 @@ def test_mpl_frames_have_a_fixed_even_size(cpu64):
 def test_a_kept_frame_layout_draws_the_same_pixels_as_a_fresh_one(cpu64):
     from tisph.render import make_renderer
     # Given two contour frames drawn one after the other by one renderer (it keeps its axes, ticks and colour
-    # bar while the levels and label stay: only the contour sets are replaced),
+    # bar while the levels and label stay: only the contour sets are replaced, drawn over the kept layout's
+    # pixels),
     X, Y = np.meshgrid(np.linspace(0, 1, 64), np.linspace(0, 1, 64))
     fields = [np.sin(4 * X) * Y, np.cos(3 * Y) * X + 0.1]
     kept = make_renderer("mpl", box_lo=(0.0, 0.0), box_hi=(0.3, 0.3), res=(320, 280))
     seq = [kept.render(f, title=f"riemann: pressure, t = {0.02 * k:.3f}", vmin=-1.0, vmax=1.0, label="pressure")
            for k, f in enumerate(fields)]
-    # Then each equals, pixel for pixel, the same frame drawn by a fresh renderer,
+    # Then each equals, pixel for pixel, the same frame drawn by a fresh renderer that draws the whole figure,
     for k, f in enumerate(fields):
-        fresh = make_renderer("mpl", box_lo=(0.0, 0.0), box_hi=(0.3, 0.3), res=(320, 280))
+        fresh = make_renderer("mpl", box_lo=(0.0, 0.0), box_hi=(0.3, 0.3), res=(320, 280), blit=False)
         one = fresh.render(f, title=f"riemann: pressure, t = {0.02 * k:.3f}", vmin=-1.0, vmax=1.0,
                            label="pressure")
         assert np.array_equal(seq[k], one), k

@@ -33,6 +33,7 @@ AHEAD = 2            # frames queued ahead of the worker at most; then the simul
 STATE_KEYS = ("t", "x", "m", "rho", "h", "p")   # what a frame reads of the state
 STOP_WAIT_S = 120    # how long the end of a command waits for the worker to finish its frames and close its MP4s
 TICK_S = 0.25        # polling period while waiting for the worker (checks that it is alive)
+NICE = 10            # the worker's (and its ffmpeg's) scheduling niceness above the run's
 
 
 class FrameWorker:
@@ -301,6 +302,8 @@ def _serve(cmd, res, abort, parent):
     signal.signal(signal.SIGTERM, _terminate)
     with contextlib.suppress(OSError):
         os.dup2(2, 1)  # stdout carries only the run's results: whatever the worker prints goes to stderr
+    with contextlib.suppress(OSError, AttributeError):
+        os.nice(NICE)  # the time steps first: the worker draws on what the run leaves of the cores
     sinks, shared = {}, {}
     try:
         from .. import backend

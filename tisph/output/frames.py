@@ -95,7 +95,7 @@ def make_interp(key, n):
     place, FieldInterpolator._allocate, fails in a runtime where it is the first Taichi object: the worker)."""
     from ..render.grid import FieldInterpolator
     box_lo, box_hi, res, kernel = key
-    return FieldInterpolator(box_lo, box_hi, res, kernel_name=kernel, n_max=n)
+    return FieldInterpolator(box_lo, box_hi, res, kernel_name=kernel, n_max=n, fields=len(FIELDS))
 
 
 def make_frame_renderer(key):
@@ -171,8 +171,9 @@ class FrameSink:
         if self.interp is None or n > self.interp.capacity:
             self.interp = self._make_interp(self._interp_key, n)
         images = {}
-        for name, key, _ in FIELDS:
-            img = self.interp.interpolate(st["x"], st["m"], st["rho"], st["h"], st[key], normalise=True)
+        imgs = self.interp.interpolate_fields(st["x"], st["m"], st["rho"], st["h"], [st[key] for _, key, _ in FIELDS],
+                                              normalise=True)   # one gather for every field
+        for (name, key, _), img in zip(FIELDS, imgs):
             lim = self.ranges[key] or (float(np.nanmin(img)), float(np.nanmax(img)))
             rgb = self.renderers[name].render(img, title=f"{method}: {name}, t = {t:.3f}", vmin=lim[0], vmax=lim[1],
                                        label=name)

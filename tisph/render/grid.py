@@ -29,13 +29,13 @@ from ..core.neighbours import CellGrid
 
 @ti.data_oriented
 class _ParticleSet:
-    """What the pixel gather reads of each particle: x position, vol = m/rho, h smoothing length, q field."""
+    """What the pixel gather reads of each particle: x position, vol = m/rho, h smoothing length, q fields."""
 
-    def __init__(self, capacity):
-        self.x = ti.Vector.field(2, float)   # position
-        self.vol = ti.field(float)           # m_j / rho_j, the particle's volume
-        self.h = ti.field(float)             # smoothing length
-        self.q = ti.field(float)             # the field being rendered
+    def __init__(self, capacity, fields):
+        self.x = ti.Vector.field(2, float)        # position
+        self.vol = ti.field(float)                # m_j / rho_j, the particle's volume
+        self.h = ti.field(float)                  # smoothing length
+        self.q = ti.Vector.field(fields, float)   # the fields being rendered, one component each
         fb = ti.FieldsBuilder()
         fb.dense(ti.i, capacity).place(self.x, self.vol, self.h, self.q)
         self._tree = fb.finalize()
@@ -52,9 +52,11 @@ class FieldInterpolator:
     fields and the cell grid (capacity at least doubles, so a growing N costs O(log N) reallocations, each
     recompiling the three small kernels once); fewer particles reuse the fields. `max_cells` caps the cell
     grid (default 2 * capacity + 4096); past the cap the cells get wider, which is slower but still exact.
+    `fields` is how many fields one call may render at once (`interpolate_fields`): they share the particles'
+    kernel weights, so two fields cost about one.
     """
 
-    def __init__(self, box_lo, box_hi, res, kernel_name="gaussian", n_max=4096, *, max_cells=None):
+    def __init__(self, box_lo, box_hi, res, kernel_name="gaussian", n_max=4096, *, max_cells=None, fields=1):
         self.box_lo = np.asarray(box_lo, float).reshape(2)
         self.box_hi = np.asarray(box_hi, float).reshape(2)
         if not np.all(self.box_hi > self.box_lo):
@@ -68,7 +70,10 @@ class FieldInterpolator:
         # Python floats of a data_oriented object are compile-time constants of its kernels
         self._lo0, self._lo1 = float(self.box_lo[0]), float(self.box_lo[1])
         self._dx0, self._dx1 = float(self.dx[0]), float(self.dx[1])
-        self.image = ti.field(float, shape=(ny, nx))     # sum_j vol_j q_j W_pj
+        self.fields = int(fields)
+        if self.fields < 1:
+            raise TisphError(f"an interpolator renders at least one field, got fields={fields}")
+        self.image = ti.Vector.field(self.fields, float, shape=(ny, nx))   # sum_j vol_j q_j W_pj, per field
         self.shepard = ti.field(float, shape=(ny, nx))   # sum_j vol_j W_pj
         self._max_cells = max_cells
         self.capacity = 0
@@ -81,26 +86,29 @@ class FieldInterpolator:
             self._raw.destroy()
             self._sorted.destroy()
         self.capacity = capacity
-        self._raw = _ParticleSet(capacity)      # input order
-        self._sorted = _ParticleSet(capacity)   # cell order (what the pixel gather reads)
+        self._raw = _ParticleSet(capacity, self.fields)      # input order
+        self._sorted = _ParticleSet(capacity, self.fields)   # cell order (what the pixel gather reads)
         cells = self._max_cells if self._max_cells is not None else 2 * capacity + 4096
         # CellGrid's own cell/order arrays are sized `capacity`; its int fields cannot be freed, but the
         # capacity doubles, so all grids together hold at most twice the final size.
         self._grid = CellGrid(Box.open(self.box_lo, self.box_hi), capacity, cells)
 
-    def _columns(self, n, x, m, rho, h, q):
+    def _columns(self, n, x, m, rho, h, qs):
         x = np.asarray(x, float)
         if x.ndim != 2 or x.shape[1] != 2:
             raise TisphError(f"positions must have shape (N, 2), got {x.shape}")
         cols = []
-        for name, a in (("m", m), ("rho", rho), ("h", h), ("q", q)):
+        named = [("m", m), ("rho", rho), ("h", h)] + [("q", q) for q in qs]
+        for name, a in named:
             a = np.asarray(a, float)
             if a.ndim > 1 or (a.ndim == 1 and len(a) != n):
                 raise TisphError(f"{name} must be a scalar or have shape ({n},), got {a.shape}")
             cols.append(np.broadcast_to(a, (n,)))
-        m, rho, h, q = cols
+        m, rho, h = cols[:3]
         if not (np.all(rho > 0.0) and np.all(h > 0.0)):
             raise TisphError("rendering needs rho > 0 and h > 0 for every particle")
+        q = np.zeros((n, self.fields))   # unused components stay 0
+        q[:, :len(qs)] = np.stack(cols[3:], axis=1)
         return x, m / rho, h, q
 
     def _load(self, n, x, vol, h, q):
@@ -114,7 +122,7 @@ class FieldInterpolator:
         self._raw.x.from_numpy(pad(x, (cap, 2)))
         self._raw.vol.from_numpy(pad(vol, cap))
         self._raw.h.from_numpy(pad(h, cap))
-        self._raw.q.from_numpy(pad(q, cap))
+        self._raw.q.from_numpy(pad(q, (cap, self.fields)))
 
     # ------------------------------------------------------------------ kernels
     @ti.kernel
@@ -129,22 +137,26 @@ class FieldInterpolator:
 
     @ti.func
     def _pixel_hook(self, xp: ti.template(), src: ti.template(), j, acc: ti.template()):
-        """One particle's share of a pixel: acc += vol_j W(|x_p - x_j|, h_j) * (q_j, 1). W is exactly 0
-        beyond the particle's own support, so the candidates from the 3x3 cells need no distance test."""
+        """One particle's share of a pixel: acc += vol_j W(|x_p - x_j|, h_j) * (q_j, 1), q_j one entry per
+        field. W is exactly 0 beyond the particle's own support, so the candidates from the 3x3 cells need no
+        distance test."""
         d = xp - src.x[j]
         wv = src.vol[j] * self.kernel.w(d.dot(d), src.h[j])
-        acc[0] += wv * src.q[j]
-        acc[1] += wv
+        q = src.q[j]
+        for f in ti.static(range(self.fields)):
+            acc[f] += wv * q[f]
+        acc[self.fields] += wv
 
     @ti.kernel
     def _gather(self, grid: ti.template(), srt: ti.template()):
         for iy, ix in self.image:
             xp = ti.Vector([self._lo0 + (ix + 0.5) * self._dx0, self._lo1 + (iy + 0.5) * self._dx1])
-            acc = ti.Vector([0.0, 0.0])
+            acc = ti.Vector.zero(float, self.fields + 1)
             # the grid has no ghosts binned (gstart stays all zero), so passing `srt` twice adds no candidate
             grid.for_each_neighbour(xp, srt, srt, self._pixel_hook, xp, acc)
-            self.image[iy, ix] = acc[0]
-            self.shepard[iy, ix] = acc[1]
+            for f in ti.static(range(self.fields)):
+                self.image[iy, ix][f] = acc[f]
+            self.shepard[iy, ix] = acc[self.fields]
 
     # ------------------------------------------------------------------ public
     def interpolate(self, x, m, rho, h, q, normalise=False, *, empty=0.0):
@@ -153,12 +165,20 @@ class FieldInterpolator:
         x: (N, 2) positions; m, rho, h, q: (N,) arrays or scalars. normalise=True divides by the Shepard
         sum; pixels that no particle reaches (Shepard sum exactly 0) then get `empty`. N may change from
         call to call (see the class docstring)."""
+        return self.interpolate_fields(x, m, rho, h, [q], normalise, empty=empty)[0]
+
+    def interpolate_fields(self, x, m, rho, h, qs, normalise=False, *, empty=0.0):
+        """Several fields of the same particles (at most `fields`) in one gather: a list of (ny, nx) arrays,
+        each what `interpolate` gives for that q."""
+        qs = list(qs)
+        if not 1 <= len(qs) <= self.fields:
+            raise TisphError(f"this interpolator renders 1 to {self.fields} fields at once, got {len(qs)}")
         x = np.asarray(x, float)
         n = int(x.shape[0]) if x.ndim == 2 else -1
-        x, vol, h, q = self._columns(n, x, m, rho, h, q)
+        x, vol, h, q = self._columns(n, x, m, rho, h, qs)
         nx, ny = self.res
         if n == 0:
-            return np.full((ny, nx), empty if normalise else 0.0)
+            return [np.full((ny, nx), empty if normalise else 0.0) for _ in qs]
         if n > self.capacity:
             self._allocate(max(n, 2 * self.capacity))
         self._load(n, x, vol, h, q)
@@ -167,11 +187,12 @@ class FieldInterpolator:
         grid._bin(self._raw.x, n, grid.cell, grid.count, grid.start, grid.order)
         self._sort(self._raw, self._sorted, grid.order, n)
         self._gather(grid, self._sorted)
-        img = self.image.to_numpy().astype(np.float64)
+        imgs = self.image.to_numpy().astype(np.float64)
+        imgs = [imgs[..., f] for f in range(len(qs))]
         if not normalise:
-            return img
+            return imgs
         shep = self.shepard.to_numpy().astype(np.float64)
-        return np.divide(img, shep, out=np.full_like(img, float(empty)), where=shep > 0.0)
+        return [np.divide(img, shep, out=np.full_like(img, float(empty)), where=shep > 0.0) for img in imgs]
 
     def pixel_centres(self):
         """(X, Y), each (ny, nx): the coordinates at which `interpolate` evaluates the field."""

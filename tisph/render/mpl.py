@@ -74,7 +74,7 @@ class MplContourRenderer:
     """
 
     def __init__(self, box_lo=(0.0, 0.0), box_hi=(1.0, 1.0), res=(640, 512), levels=20, cmap="viridis", *,
-                 dpi=100, lines=True):
+                 dpi=100, lines=True, blit=True):
         self.box_lo = np.asarray(box_lo, float).reshape(2)
         self.box_hi = np.asarray(box_hi, float).reshape(2)
         self.frame_size = (round_up_block(res[0]), round_up_block(res[1]))   # (W, H) in pixels
@@ -87,6 +87,11 @@ class MplContourRenderer:
         # a frame then only replaces its contour sets (2x faster than clearing: the ticks are rebuilt on a
         # clear, ~55 ms of a 110 ms frame); the pixels are the same either way (tests/test_render.py)
         self._kept, self._drawn, self._title = None, [], None
+        # blit: the pixels of that kept layout (everything but the contour sets, the spines drawn over them and
+        # the title) are rendered once; a frame restores them and draws only its own artists, in the order a
+        # full draw does (ticks, labels and colour bar cost ~28 ms of a ~68 ms full draw). blit=False redraws
+        # the whole figure every frame: the same pixels (tests/test_render.py), the reference.
+        self.blit, self._background = bool(blit), None
 
     def _layout(self, w, h):
         """Fixed axes rectangles (figure fractions), identical for every frame."""
@@ -119,14 +124,41 @@ class MplContourRenderer:
             self.fig.colorbar(cs, cax=self.cax, label=label)
             self._title = self.ax.set_title(title, fontsize=10)
             self._kept = kept
+            self._background = self._layout_pixels() if self.blit else None
         else:
             self._title.set_text(title)
-        self.canvas.draw()
+        if self._background is None:
+            self.canvas.draw()
+        else:
+            self.canvas.restore_region(self._background)
+            for artist in self._own_artists():
+                self.ax.draw_artist(artist)
         rgb = np.asarray(self.canvas.buffer_rgba())[..., :3].copy()
         w, h = self.frame_size
         if rgb.shape != (h, w, 3):  # guards the fixed-size promise the MP4 writer relies on
             raise TisphError(f"matplotlib drew a {rgb.shape[1]}x{rgb.shape[0]} frame instead of {w}x{h}")
         return rgb
+
+    def _own_artists(self):
+        """What a frame draws over the kept layout, in a full draw's order (by zorder): the filled contours
+        (1), the contour lines (2), the spines (2.5: over the contours, at the walls), the title (3)."""
+        return [*self._drawn, *self.ax.spines.values(), self._title]
+
+    def _layout_pixels(self):
+        """The kept layout rendered once without the frame's own artists: the region each frame restores.
+        A full draw first places the title (Axes.draw sets its height, differently while it is hidden)."""
+        self.canvas.draw()
+        placed = self._title.get_position()
+        own = self._own_artists()
+        for artist in own:
+            artist.set_visible(False)
+        try:
+            self.canvas.draw()
+            return self.canvas.copy_from_bbox(self.fig.bbox)
+        finally:
+            for artist in own:
+                artist.set_visible(True)
+            self._title.set_position(placed)
 
 
 def contour_colours(cmap, levels):
@@ -147,6 +179,20 @@ def _save(fig, path, dpi):
     return path
 
 
+def _panel_grid(rows, cols, panel_wh, *, left, right, bottom, top, gap_w, gap_h, sharey=True):
+    """A figure of rows x cols axes of panel_wh inches each, at fixed margins and gaps (inches). Placed once,
+    instead of by the constrained layout engine, which measures every tick label of every panel at the save
+    (~0.4 s of a 1 s figure of 3 x 3 panels). Returns (figure, (rows, cols) axes, (w, h) in inches)."""
+    pw, ph = panel_wh
+    w = left + cols * pw + (cols - 1) * gap_w + right
+    h = bottom + rows * ph + (rows - 1) * gap_h + top
+    fig = Figure(figsize=(w, h))
+    axes = fig.subplots(rows, cols, squeeze=False, sharex=True, sharey=sharey,
+                        gridspec_kw=dict(left=left / w, right=1.0 - right / w, bottom=bottom / h, top=1.0 - top / h,
+                                         wspace=gap_w / pw, hspace=gap_h / ph))
+    return fig, axes, (w, h)
+
+
 def panel_figure(images, path, field_name, vmin, vmax, *, box_lo=(0.0, 0.0), box_hi=(1.0, 1.0), levels=20,
                  cmap="viridis", panel_inches=3.0, dpi=150):
     """Side-by-side contour panels saved as PNG: methods as rows, times as columns, one colour bar.
@@ -158,9 +204,9 @@ def panel_figure(images, path, field_name, vmin, vmax, *, box_lo=(0.0, 0.0), box
     lv = contour_levels(levels, vmin, vmax)
     box_lo, box_hi = np.asarray(box_lo, float), np.asarray(box_hi, float)
     aspect = (box_hi[1] - box_lo[1]) / (box_hi[0] - box_lo[0])
-    fig = Figure(figsize=(panel_inches * len(times) + 1.2, panel_inches * aspect * len(methods) + 0.6),
-                 layout="constrained")
-    axes = fig.subplots(len(methods), len(times), squeeze=False, sharex=True, sharey=True)
+    # margins (inches): tick labels left and below, a panel title above each row, the colour bar at the right
+    fig, axes, (w, h) = _panel_grid(len(methods), len(times), (panel_inches, panel_inches * aspect),
+                                    left=0.55, right=1.05, bottom=0.4, top=0.3, gap_w=0.45, gap_h=0.3)
     cs = None
     for r, method in enumerate(methods):
         for c, t in enumerate(times):
@@ -169,10 +215,13 @@ def panel_figure(images, path, field_name, vmin, vmax, *, box_lo=(0.0, 0.0), box
                 cs = _contours(ax, images[(method, t)], box_lo, box_hi, lv, cmap, True)
             else:
                 ax.text(0.5, 0.5, "no data", ha="center", va="center", transform=ax.transAxes)
+                ax.set_xlim(box_lo[0], box_hi[0])
+                ax.set_ylim(box_lo[1], box_hi[1])
                 ax.set_aspect("equal")
             ax.set_title(f"{method}, t = {t:g}", fontsize=9)
     if cs is not None:
-        fig.colorbar(cs, ax=axes, label=field_name, shrink=0.9)
+        cax = fig.add_axes([1.0 - 0.85 / w, 0.4 / h, 0.15 / w, 1.0 - 0.7 / h])
+        fig.colorbar(cs, cax=cax, label=field_name)
     return _save(fig, path, dpi)
 
 
@@ -183,8 +232,11 @@ def profile_figure(curves, path, ylabel, *, xlabel="s", exact=None, dpi=150, pan
     {time: (s, q)} drawn as a black reference line in the matching panel."""
     methods = list(dict.fromkeys(k[0] for k in curves))
     times = sorted({k[1] for k in curves} | set(exact or {}))
-    fig = Figure(figsize=(panel_inches[0] * len(times), panel_inches[1]), layout="constrained")
-    axes = fig.subplots(1, len(times), squeeze=False, sharey=True)[0]
+    # the same size as before, at fixed margins (inches) for the axis labels and the panel titles
+    pw, ph = panel_inches
+    fig, axes, _ = _panel_grid(1, len(times), (pw - 0.25, ph - 0.85), left=0.75, right=0.1, bottom=0.5,
+                               top=0.25, gap_w=0.15, gap_h=0.0)
+    axes = axes[0]
     for ax, t in zip(axes, times):
         if exact and t in exact:
             ax.plot(*exact[t], color="k", lw=1.0, zorder=3, label="exact")
