@@ -135,3 +135,29 @@ def test_absent_cuda_is_one_clear_line_and_no_run(tmp_path):
     assert "backend 'cuda' is not available" in res.stderr.strip().splitlines()[-1]
     # and nothing ran on another backend: no method directory, no meta.json
     assert not list(tmp_path.glob("*/meta.json"))
+
+
+def test_the_source_position_memo_keeps_taichis_error_text(cpu64):
+    """backend._memoise_source_positions: a kernel's compile error carries the same "File ..., line ..." text
+    and ^^^ hint with the memo (a second compile of the same source hits it) as with Taichi's own function."""
+    import taichi as ti
+    from taichi.lang.ast import ast_transformer_utils as utils
+    memo = utils.ASTTransformerContext.get_pos_info
+    assert getattr(memo, "_tisph_memo", False)  # installed by backend.init
+
+    def error_text():
+        @ti.kernel
+        def broken() -> ti.i32:
+            a = 1
+            return a + not_defined_anywhere  # noqa: F821  (the error)
+        with pytest.raises(Exception) as info:
+            broken()
+        return str(info.value)
+    first, again = error_text(), error_text()
+    utils.ASTTransformerContext.get_pos_info = memo._tisph_plain
+    try:
+        plain = error_text()
+    finally:
+        utils.ASTTransformerContext.get_pos_info = memo
+    assert "not_defined_anywhere" in plain and "^^^" in plain and "line" in plain
+    assert first == again == plain

@@ -54,6 +54,37 @@ def import_taichi(quiet=False):
     return taichi
 
 
+def _memoise_source_positions(ti):
+    """Taichi 1.7.4 builds the source snippet of every AST node of every kernel it transforms (the "File ...,
+    line ..." text with the code and a ^^^ hint, kept for its compile and runtime errors) eagerly, with
+    textwrap, each time a kernel is transformed: in every process and for every Simulation, since its kernels
+    are closures over its own fields (~0.2 s of a 0.9 s Simulation at the implosion's n = 81). The snippet is
+    a pure function of the node's position and the source lines it spans, so a memo keyed by exactly those
+    returns the same text: Taichi's errors are unchanged. Installed once; only on the Taichi it was written
+    for (docs/performance.md §2c)."""
+    from taichi.lang.ast import ast_transformer_utils as utils
+    ctx_cls = getattr(utils, "ASTTransformerContext", None)
+    plain = getattr(ctx_cls, "get_pos_info", None)
+    if tuple(ti.__version__) != (1, 7, 4) or plain is None or getattr(plain, "_tisph_memo", False):
+        return
+    memo = {}
+
+    def get_pos_info(self, node):
+        try:
+            key = (self.file, self.lineno_offset, self.indent, self.func.func.__name__, type(node).__name__,
+                   node.lineno, node.end_lineno, node.col_offset, node.end_col_offset,
+                   node.body[0].lineno if isinstance(getattr(node, "body", None), list) and node.body else 0,
+                   tuple(self.src[node.lineno - 1:node.end_lineno]))
+        except (AttributeError, TypeError, IndexError):   # not a node of the usual shape: no memo
+            return plain(self, node)
+        text = memo.get(key)
+        if text is None:
+            text = memo[key] = plain(self, node)
+        return text
+    get_pos_info._tisph_memo, get_pos_info._tisph_plain = True, plain
+    ctx_cls.get_pos_info = get_pos_info
+
+
 def check_threads(threads):
     """None (all cores) or a whole number >= 1; anything else is a ConfigError."""
     from .errors import ConfigError
@@ -92,6 +123,7 @@ def init(arch="cpu", fp="f64", *, threads=None, debug=False, fast_math=None, qui
     if arch == "vulkan":
         os.environ.setdefault("XDG_RUNTIME_DIR", "/tmp")  # silences lavapipe's runtime-dir warning
     ti = import_taichi(quiet)
+    _memoise_source_positions(ti)
     ti_arch = {"cpu": ti.cpu, "vulkan": ti.vulkan, "cuda": ti.cuda}[arch]
     kw = dict(arch=ti_arch, default_fp=ti.f64 if bits == 64 else ti.f32, default_ip=ti.i32,
               enable_fallback=False, log_level=ti.ERROR, debug=debug,
