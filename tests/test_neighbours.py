@@ -97,7 +97,7 @@ def test_sort_is_cell_order_and_deterministic(cpu64):
 @pytest.mark.parametrize("walls", [False, True])
 def test_variable_reach_equals_brute_force(cpu64, monkeypatch, dim, n_side, serial, walls):
     # Given adaptive h (the grid's cells follow the smallest support and each cell searches its own reach),
-    # its light loops serial in one launch (small N, core/loops.py) or parallel, one launch per reach level,
+    # its light loops serial in one launch (small N, core/loops.py) or parallel (own reach, then dilation),
     # and smoothing lengths spread over 6x: 0.5-1.5 x 1.3 dx, and 2-3x in the slab x < 0.2 (a hot core),
     import dataclasses
     import tisph.core.simulation as simulation
@@ -126,6 +126,15 @@ def test_variable_reach_equals_brute_force(cpu64, monkeypatch, dim, n_side, seri
     # Then every particle has exactly the brute-force neighbour set, although (2D; the 3D box is only a few
     # supports wide) some cells search fewer cells than the largest h would need
     assert dim == 3 or reach.min() < k_global
+    if dim == 2:  # and next to the hot slab some cells search only about half way to its particles' reach
+        nx, ny = (int(v) for v in sim.grid.ncell[None])
+        k = sim.grid.cell_k.to_numpy()[:cells].reshape(ny, nx)
+        dil = k.copy()
+        for y, xc in zip(*np.nonzero(k)):
+            r = k[y, xc]
+            win = dil[max(y - r, 0):y + r + 1, max(xc - r, 0):xc + r + 1]
+            np.maximum(win, r, out=win)
+        assert np.any(reach < dil.ravel()[occupied])
     assert np.array_equal(probe.count.to_numpy(), cnt)
     assert np.allclose(probe.xsum.to_numpy(), xs, rtol=0, atol=1e-12 * max(1.0, np.abs(xs).max()))
 

@@ -163,35 +163,24 @@ class CellGrid:
             g.flip[k] = g.flip_tmp[k]
 
     # ------------------------------------------------------------------ variable reach (adaptive h)
-    MAX_LEVELS = 8  # reach levels of update_reach: level l holds cells of own reach in (2^(l-1), 2^l]
-
     def update_reach(self, reals, ghosts, n_ghosts, support):
         """After binning (reals sorted, ghosts binned, their h filled): each cell's search reach, an exact bound
-        for the pairs of the passes. A pair interacts only if r < support * (h_i + h_j)/2 <= support *
-        max(h_i, h_j). Own reach k(c) = ceil(support * max h in c / width) covers every j with h_j <= h_i; a j
-        with h_j > h_i has x_i within support * h_j, so cell c_i lies within k(c_j) cells (per axis) of c_j.
-        reach(c) = max(k(c), max of k(c') over the cells c' that have c within k(c') cells): a max-dilation,
-        done exactly and cheaply per level of k (level l: k in (2^(l-1), 2^l], a box max-filter of radius
-        2^l, separable per axis; the last level takes every larger k with the largest k as radius). So the
-        candidates follow the local h: a dense particle next to dense ones searches few cells, one next to
-        a large-h particle searches far enough for it (docs/performance.md §2a). Integer work only, so runs
-        stay bitwise deterministic; the candidate set may be larger than the neighbours, never smaller.
-        Serial (small N, core/loops.py): one launch for all of it; otherwise one per level (parallel loops)."""
+        for the pairs of the passes. A pair interacts only if r < support * (h_i + h_j)/2, and two particles
+        whose cells are d cells apart along an axis are more than (d - 1) widths apart, so j must be found
+        from i's cell c if d <= ceil(support (h_i + h_j) / (2 width)) <= ceil((k(c) + k(c')) / 2), with own
+        reach k(c) = ceil(support * max h in c / width). Let D(c) = max of k(c') over the cells c' that have c
+        within k(c') cells (an exact max-dilation: each cell spreads its own k as far as k, axis by axis, the
+        value being its own radius). Then reach(c) = ceil((k(c) + D(c)) / 2) covers every pair: a c' with
+        k(c') <= k(c) needs at most k(c) <= reach(c); one with k(c') > k(c) needs at most k(c') cells, so c is
+        within k(c') of c', D(c) >= k(c'), and the need ceil((k(c) + k(c'))/2) <= reach(c). So a dense particle
+        next to dense ones searches few cells, one next to a large-h particle about half way to that one's
+        reach (docs/performance.md §2a). Integer work only, so runs stay bitwise deterministic; the candidate
+        set may be larger than the neighbours, never smaller. Serial (small N, core/loops.py): one launch."""
         if self.serial:
             self._reach_serial(reals, ghosts, n_ghosts, float(support))
             return
-        k_max = self._own_reach(reals, ghosts, n_ghosts, float(support))
-        for lev in range(self.MAX_LEVELS):
-            lo, hi = self._level(lev, k_max)
-            if lo >= k_max:
-                break
-            self._dilate(lo, hi, hi)  # the cells of own reach in (lo, hi], filtered with radius hi
-
-    def _level(self, lev, k_max):
-        """(lo, hi) of reach level `lev`: own reach in (lo, hi], the last level open-ended up to k_max."""
-        lo = 0 if lev == 0 else 2 ** (lev - 1)
-        hi = k_max if lev == self.MAX_LEVELS - 1 else min(2 ** lev, k_max)
-        return lo, hi
+        self._own_reach(reals, ghosts, n_ghosts, float(support))
+        self._dilate()
 
     @ti.kernel
     def _reach_serial(self, reals: ti.template(), ghosts: ti.template(), n_ghosts: ti.i32, support: float):
@@ -200,22 +189,17 @@ class CellGrid:
     @ti.func
     def reach_serial_loops(self, reals: ti.template(), ghosts: ti.template(), n_ghosts, support):
         """update_reach in serial loops (one launch, or part of a fused step: core/fused_step.py)."""
-        k_max = self._own_reach_loop(reals, ghosts, n_ghosts, support)
-        for lev in ti.static(range(self.MAX_LEVELS)):
-            lo = ti.static(0 if lev == 0 else 2 ** (lev - 1))
-            if lo < k_max:
-                hi = k_max if ti.static(lev == self.MAX_LEVELS - 1) else ti.min(2 ** lev, k_max)
-                self._dilate_loops(lo, hi, hi)
+        self._own_reach_loop(reals, ghosts, n_ghosts, support)
+        self._dilate_loops()
 
     @ti.kernel
-    def _own_reach(self, reals: ti.template(), ghosts: ti.template(), n_ghosts: ti.i32, support: float) -> ti.i32:
-        return self._own_reach_loop(reals, ghosts, n_ghosts, support)
+    def _own_reach(self, reals: ti.template(), ghosts: ti.template(), n_ghosts: ti.i32, support: float):
+        self._own_reach_loop(reals, ghosts, n_ghosts, support)
 
     @ti.func
     def _own_reach_loop(self, reals: ti.template(), ghosts: ti.template(), n_ghosts: ti.i32, support: float):
         ncells = self._ncells()
         scale = support * self.inv_width[None] * (1.0 + 1e-9)  # a hair up: ceil never rounds a reach down
-        k_max = 0
         ti.loop_config(serialize=self.serial)
         for c in range(ncells):
             hm = 0.0
@@ -223,28 +207,23 @@ class CellGrid:
                 hm = ti.max(hm, reals.h[j])
             for j in range(self.gstart[c], self.gstart[c + 1]):
                 hm = ti.max(hm, ghosts.h[j])
-            k = ti.cast(ti.ceil(hm * scale), ti.i32)
-            self.cell_k[c] = k
-            self.reach_of[c] = k
-            ti.atomic_max(k_max, k)
-        return k_max
+            self.cell_k[c] = ti.cast(ti.ceil(hm * scale), ti.i32)
 
     @ti.kernel
-    def _dilate(self, lo: ti.i32, hi: ti.i32, rad: ti.i32):
-        self._dilate_loops(lo, hi, rad)
+    def _dilate(self):
+        self._dilate_loops()
 
     @ti.func
-    def _dilate_loops(self, lo, hi, rad):
-        """reach_of = max(reach_of, box max-filter of radius rad of the cells whose own reach is in (lo, hi]).
-        Per axis, each non-zero cell spreads its value to the cells within rad (an integer atomic max: the
-        result does not depend on the order): the same filter as each cell gathering the max within rad
-        (the neighbourhood is symmetric), at the cost of the non-zero cells only, which the levels of large
-        reach have few of (Sod 1000: 45 -> 12 µs a step)."""
+    def _dilate_loops(self):
+        """reach_of = ceil((k + D) / 2), D the exact max-dilation of k with each cell's own k as its radius
+        (update_reach). Per axis, each non-zero cell spreads its value as far as the value (an integer atomic
+        max: the result does not depend on the order); after axis a a cell holds the largest k whose source
+        lies within k of it along the axes done so far, so the last axis gives D, exactly. Only non-zero cells
+        spread (Sod 1000: 45 -> 12 µs a step against every cell gathering)."""
         ncells = self._ncells()
         ti.loop_config(serialize=self.serial)
         for c in range(ncells):
-            k = self.cell_k[c]
-            self._tmp[0][c] = ti.select((k > lo) & (k <= hi), k, 0)
+            self._tmp[0][c] = self.cell_k[c]
         for a in ti.static(range(self.dim)):  # _tmp[0] -> _tmp[1] -> _tmp[0] ...
             fr = ti.static(self._tmp[a % 2])
             to = ti.static(self._tmp[(a + 1) % 2])
@@ -256,14 +235,15 @@ class CellGrid:
                 m = fr[c]
                 if m > 0:
                     cc = self.unflat(c)
-                    for d in range(ti.max(cc[a] - rad, 0), ti.min(cc[a] + rad, self.ncell[None][a] - 1) + 1):
+                    for d in range(ti.max(cc[a] - m, 0), ti.min(cc[a] + m, self.ncell[None][a] - 1) + 1):
                         e = cc
                         e[a] = d
                         ti.atomic_max(to[self.flat(e)], m)
-        res = ti.static(self._tmp[self.dim % 2])
+        dil = ti.static(self._tmp[self.dim % 2])
         ti.loop_config(serialize=self.serial)
         for c in range(ncells):
-            self.reach_of[c] = ti.max(self.reach_of[c], res[c])
+            k = self.cell_k[c]
+            self.reach_of[c] = (k + ti.max(dil[c], k) + 1) // 2
 
     @ti.func
     def _ncells(self):
