@@ -122,6 +122,30 @@ def test_normalise_gives_exact_uniform_field_at_edges(cpu64, interp):
     assert not reached[X > x[:, 0].max() + 3.0 * h.max()].any()
 
 
+def test_two_fields_in_one_gather_equal_two_separate_ones(cpu64, interp):
+    from tisph.render.grid import FieldInterpolator
+    # Given random particles and two fields (the frames' pressure and density), and an interpolator for two
+    rng = np.random.default_rng(11)
+    n = 800
+    x = rng.uniform(0.0, 1.0, (n, 2)) * np.array([1.0, 0.8])
+    m, rho, h = rng.uniform(0.5, 1.5, n), rng.uniform(0.8, 1.2, n), rng.uniform(0.02, 0.06, n)
+    p, q = rng.uniform(0.1, 2.0, n), rng.normal(size=n)
+    # (made small, so that it grows while the module's other interpolator exists: that growth segfaulted when
+    # it destroyed its old fields)
+    two = FieldInterpolator(BOX_LO, BOX_HI, RES, "gaussian", n_max=1, fields=2)
+    # When both are rendered in one call, and each alone by the one-field interpolator
+    both = two.interpolate_fields(x, m, rho, h, [p, q], normalise=True)
+    alone = [interp.interpolate(x, m, rho, h, f, normalise=True) for f in (p, q)]
+    # Then the images agree to summation rounding: the same terms, but fast-math may vectorise and reassociate
+    # the two-field accumulation differently (~30 terms of either sign a pixel: 1e-12 of the largest value, as
+    # against the brute force above; measured 5e-14 where q's terms cancel)
+    for b, a in zip(both, alone):
+        np.testing.assert_allclose(b, a, rtol=0, atol=1e-12 * np.abs(a).max())
+    # and asking for more fields than it holds is an error
+    with pytest.raises(TisphError, match="1 to 2 fields"):
+        two.interpolate_fields(x, m, rho, h, [p, q, p])
+
+
 # ---------------------------------------------------------------- renderers
 def test_mpl_frames_have_a_fixed_even_size(cpu64):
     from tisph.render import make_renderer

@@ -35,13 +35,12 @@ class _ParticleSet:
         self.x = ti.Vector.field(2, float)        # position
         self.vol = ti.field(float)                # m_j / rho_j, the particle's volume
         self.h = ti.field(float)                  # smoothing length
-        self.q = ti.Vector.field(fields, float)   # the fields being rendered, one component each
+        # the fields being rendered, one scalar field each (a 1-vector field made after the first kernel ran
+        # fails Taichi 1.7.4's member-shape check)
+        self.q = [ti.field(float) for _ in range(fields)]
         fb = ti.FieldsBuilder()
-        fb.dense(ti.i, capacity).place(self.x, self.vol, self.h, self.q)
+        fb.dense(ti.i, capacity).place(self.x, self.vol, self.h, *self.q)
         self._tree = fb.finalize()
-
-    def destroy(self):
-        self._tree.destroy()
 
 
 @ti.data_oriented
@@ -73,18 +72,21 @@ class FieldInterpolator:
         self.fields = int(fields)
         if self.fields < 1:
             raise TisphError(f"an interpolator renders at least one field, got fields={fields}")
-        self.image = ti.Vector.field(self.fields, float, shape=(ny, nx))   # sum_j vol_j q_j W_pj, per field
+        self.image = [ti.field(float, shape=(ny, nx)) for _ in range(self.fields)]   # sum_j vol_j q_j W_pj
         self.shepard = ti.field(float, shape=(ny, nx))   # sum_j vol_j W_pj
         self._max_cells = max_cells
         self.capacity = 0
         self._raw = self._sorted = self._grid = None
+        self._retired = []   # particle sets of smaller capacities (see _allocate)
         self._allocate(max(int(n_max), 1))
 
     # ------------------------------------------------------------------ storage
     def _allocate(self, capacity):
         if self._raw is not None:
-            self._raw.destroy()
-            self._sorted.destroy()
+            # kept, not destroyed: destroying a FieldsBuilder tree after other trees' kernels ran crashed
+            # Taichi 1.7.4 (a segfault, tests/test_render.py); the capacity doubles, so the retired sets hold
+            # at most as much as the live ones
+            self._retired.extend([self._raw, self._sorted])
         self.capacity = capacity
         self._raw = _ParticleSet(capacity, self.fields)      # input order
         self._sorted = _ParticleSet(capacity, self.fields)   # cell order (what the pixel gather reads)
@@ -122,7 +124,8 @@ class FieldInterpolator:
         self._raw.x.from_numpy(pad(x, (cap, 2)))
         self._raw.vol.from_numpy(pad(vol, cap))
         self._raw.h.from_numpy(pad(h, cap))
-        self._raw.q.from_numpy(pad(q, (cap, self.fields)))
+        for f in range(self.fields):
+            self._raw.q[f].from_numpy(pad(q[:, f], cap))
 
     # ------------------------------------------------------------------ kernels
     @ti.kernel
@@ -133,7 +136,8 @@ class FieldInterpolator:
             srt.x[k] = raw.x[j]
             srt.vol[k] = raw.vol[j]
             srt.h[k] = raw.h[j]
-            srt.q[k] = raw.q[j]
+            for f in ti.static(range(self.fields)):
+                srt.q[f][k] = raw.q[f][j]
 
     @ti.func
     def _pixel_hook(self, xp: ti.template(), src: ti.template(), j, acc: ti.template()):
@@ -142,20 +146,19 @@ class FieldInterpolator:
         distance test."""
         d = xp - src.x[j]
         wv = src.vol[j] * self.kernel.w(d.dot(d), src.h[j])
-        q = src.q[j]
         for f in ti.static(range(self.fields)):
-            acc[f] += wv * q[f]
+            acc[f] += wv * src.q[f][j]
         acc[self.fields] += wv
 
     @ti.kernel
     def _gather(self, grid: ti.template(), srt: ti.template()):
-        for iy, ix in self.image:
+        for iy, ix in self.shepard:
             xp = ti.Vector([self._lo0 + (ix + 0.5) * self._dx0, self._lo1 + (iy + 0.5) * self._dx1])
             acc = ti.Vector.zero(float, self.fields + 1)
             # the grid has no ghosts binned (gstart stays all zero), so passing `srt` twice adds no candidate
             grid.for_each_neighbour(xp, srt, srt, self._pixel_hook, xp, acc)
             for f in ti.static(range(self.fields)):
-                self.image[iy, ix][f] = acc[f]
+                self.image[f][iy, ix] = acc[f]
             self.shepard[iy, ix] = acc[self.fields]
 
     # ------------------------------------------------------------------ public
@@ -187,8 +190,7 @@ class FieldInterpolator:
         grid._bin(self._raw.x, n, grid.cell, grid.count, grid.start, grid.order)
         self._sort(self._raw, self._sorted, grid.order, n)
         self._gather(grid, self._sorted)
-        imgs = self.image.to_numpy().astype(np.float64)
-        imgs = [imgs[..., f] for f in range(len(qs))]
+        imgs = [self.image[f].to_numpy().astype(np.float64) for f in range(len(qs))]
         if not normalise:
             return imgs
         shep = self.shepard.to_numpy().astype(np.float64)
