@@ -56,6 +56,8 @@ class CellGrid:
             self.cell_k = ti.field(ti.i32, shape=self.max_cells)    # ceil(support * max h in cell / width)
             self.reach_of = ti.field(ti.i32, shape=self.max_cells)  # cells searched per axis around cell c
             self._tmp = [ti.field(ti.i32, shape=self.max_cells) for _ in range(2)]
+            # the dilation's stages, axis by axis: cell_k -> _tmp[0] -> _tmp[1] -> _tmp[0] ...
+            self._stages = [self.cell_k] + self._tmp
 
     def set_support(self, radius, width=None):
         """Choose cells of width >= radius / reach covering the box plus `radius` beyond each wall (ghosts
@@ -221,12 +223,9 @@ class CellGrid:
         lies within k of it along the axes done so far, so the last axis gives D, exactly. Only non-zero cells
         spread (Sod 1000: 45 -> 12 µs a step against every cell gathering)."""
         ncells = self._ncells()
-        ti.loop_config(serialize=self.serial)
-        for c in range(ncells):
-            self._tmp[0][c] = self.cell_k[c]
-        for a in ti.static(range(self.dim)):  # _tmp[0] -> _tmp[1] -> _tmp[0] ...
-            fr = ti.static(self._tmp[a % 2])
-            to = ti.static(self._tmp[(a + 1) % 2])
+        for a in ti.static(range(self.dim)):
+            fr = ti.static(self._stages[0 if a == 0 else 1 + (a - 1) % 2])
+            to = ti.static(self._stages[1 + a % 2])
             ti.loop_config(serialize=self.serial)
             for c in range(ncells):
                 to[c] = 0
@@ -239,7 +238,7 @@ class CellGrid:
                         e = cc
                         e[a] = d
                         ti.atomic_max(to[self.flat(e)], m)
-        dil = ti.static(self._tmp[self.dim % 2])
+        dil = ti.static(self._tmp[(self.dim - 1) % 2])
         ti.loop_config(serialize=self.serial)
         for c in range(ncells):
             k = self.cell_k[c]

@@ -311,10 +311,10 @@ def _serve(cmd, res, abort, parent):
         from . import frames
         sys.stderr = _Relay(res)
 
-        def interp(key, n):  # one interpolator per key and size for the whole command
-            if (key, n) not in shared:
-                shared[(key, n)] = frames.make_interp(key, n)
-            return shared[(key, n)]
+        def interp(key, n):  # one interpolator per key for the whole command (it grows for a larger n)
+            if key not in shared:
+                shared[key] = frames.make_interp(key, n)
+            return shared[key]
         while True:
             msg = _next(cmd, parent)
             if msg is None or msg[0] == "stop":

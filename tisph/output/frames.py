@@ -91,8 +91,7 @@ def renderer_key(cfg, renderer_name):
 
 
 def make_interp(key, n):
-    """An interpolator for `interp_key` sized for n particles: a later, larger n gets a new one (growing one in
-    place, FieldInterpolator._allocate, fails in a runtime where it is the first Taichi object: the worker)."""
+    """An interpolator for `interp_key` sized for n particles (a later, larger n grows it in place)."""
     from ..render.grid import FieldInterpolator
     box_lo, box_hi, res, kernel = key
     return FieldInterpolator(box_lo, box_hi, res, kernel_name=kernel, n_max=n, fields=len(FIELDS))
@@ -168,7 +167,7 @@ class FrameSink:
     def _frame(self, st, method):
         t = st["t"]
         n = len(st["x"])
-        if self.interp is None or n > self.interp.capacity:
+        if self.interp is None:
             self.interp = self._make_interp(self._interp_key, n)
         images = {}
         imgs = self.interp.interpolate_fields(st["x"], st["m"], st["rho"], st["h"], [st[key] for _, key, _ in FIELDS],

@@ -109,9 +109,7 @@ class FieldInterpolator:
         m, rho, h = cols[:3]
         if not (np.all(rho > 0.0) and np.all(h > 0.0)):
             raise TisphError("rendering needs rho > 0 and h > 0 for every particle")
-        q = np.zeros((n, self.fields))   # unused components stay 0
-        q[:, :len(qs)] = np.stack(cols[3:], axis=1)
-        return x, m / rho, h, q
+        return x, m / rho, h, cols[3:]
 
     def _load(self, n, x, vol, h, q):
         fp = np_float()
@@ -124,8 +122,8 @@ class FieldInterpolator:
         self._raw.x.from_numpy(pad(x, (cap, 2)))
         self._raw.vol.from_numpy(pad(vol, cap))
         self._raw.h.from_numpy(pad(h, cap))
-        for f in range(self.fields):
-            self._raw.q[f].from_numpy(pad(q[:, f], cap))
+        for field, col in zip(self._raw.q, q):   # fields beyond the given ones are not read back
+            field.from_numpy(pad(col, cap))
 
     # ------------------------------------------------------------------ kernels
     @ti.kernel

@@ -179,7 +179,7 @@ def _save(fig, path, dpi):
     return path
 
 
-def _panel_grid(rows, cols, panel_wh, *, left, right, bottom, top, gap_w, gap_h, sharey=True):
+def _panel_grid(rows, cols, panel_wh, *, left, right, bottom, top, gap_w, gap_h):
     """A figure of rows x cols axes of panel_wh inches each, at fixed margins and gaps (inches). Placed once,
     instead of by the constrained layout engine, which measures every tick label of every panel at the save
     (~0.4 s of a 1 s figure of 3 x 3 panels). Returns (figure, (rows, cols) axes, (w, h) in inches)."""
@@ -187,7 +187,7 @@ def _panel_grid(rows, cols, panel_wh, *, left, right, bottom, top, gap_w, gap_h,
     w = left + cols * pw + (cols - 1) * gap_w + right
     h = bottom + rows * ph + (rows - 1) * gap_h + top
     fig = Figure(figsize=(w, h))
-    axes = fig.subplots(rows, cols, squeeze=False, sharex=True, sharey=sharey,
+    axes = fig.subplots(rows, cols, squeeze=False, sharex=True, sharey=True,
                         gridspec_kw=dict(left=left / w, right=1.0 - right / w, bottom=bottom / h, top=1.0 - top / h,
                                          wspace=gap_w / pw, hspace=gap_h / ph))
     return fig, axes, (w, h)
@@ -205,8 +205,9 @@ def panel_figure(images, path, field_name, vmin, vmax, *, box_lo=(0.0, 0.0), box
     box_lo, box_hi = np.asarray(box_lo, float), np.asarray(box_hi, float)
     aspect = (box_hi[1] - box_lo[1]) / (box_hi[0] - box_lo[0])
     # margins (inches): tick labels left and below, a panel title above each row, the colour bar at the right
+    margin = dict(left=0.55, right=1.05, bottom=0.4, top=0.3)
     fig, axes, (w, h) = _panel_grid(len(methods), len(times), (panel_inches, panel_inches * aspect),
-                                    left=0.55, right=1.05, bottom=0.4, top=0.3, gap_w=0.45, gap_h=0.3)
+                                    gap_w=0.45, gap_h=0.3, **margin)
     cs = None
     for r, method in enumerate(methods):
         for c, t in enumerate(times):
@@ -220,7 +221,9 @@ def panel_figure(images, path, field_name, vmin, vmax, *, box_lo=(0.0, 0.0), box
                 ax.set_aspect("equal")
             ax.set_title(f"{method}, t = {t:g}", fontsize=9)
     if cs is not None:
-        cax = fig.add_axes([1.0 - 0.85 / w, 0.4 / h, 0.15 / w, 1.0 - 0.7 / h])
+        # 0.2 in right of the panels, 0.15 in wide, as tall as the panel block
+        bar_left = w - margin["right"] + 0.2
+        cax = fig.add_axes([bar_left / w, margin["bottom"] / h, 0.15 / w, 1.0 - (margin["bottom"] + margin["top"]) / h])
         fig.colorbar(cs, cax=cax, label=field_name)
     return _save(fig, path, dpi)
 
