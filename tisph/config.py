@@ -13,6 +13,7 @@ import numpy as np
 from .errors import ConfigError
 
 SUMS = ("float", "exact")  # neighbour sums (tisph/core/sums.py): plain float, or order-independent fixed point
+DENSITIES = ("mass", "energy")  # the density estimate (tisph/physics/density.py): eq. (1), or energy-weighted
 IMPEDANCES = ("acoustic", "two-shock")  # Z of the Riemann methods (physics/riemann_solvers.py): rho c, or shock-corrected
 
 
@@ -28,6 +29,7 @@ class SimConfig:
     kernel: str = "gaussian"             # one name from tisph.kernels.KERNELS
     h_mode: str = "constant"             # "constant" (h from the scene) or "adaptive" (physics.md §1)
     sums: str = "float"                  # neighbour sums: "float" or "exact" (order-independent, core/sums.py)
+    density: str = "mass"                # density estimate: "mass" (eq. 1) or "energy" (u-weighted, physics/density.py)
     impedance: str = "two-shock"         # Riemann methods' Z: "acoustic" (rho c, the paper) or "two-shock" (physics.md §4a)
     eta_h: float = 1.3                   # adaptive h: h_i = eta_h (m_i / rho_i)^(1/dim)
     alpha: float = 1.0                   # Monaghan viscosity alpha (classic, physics.md §3)
@@ -57,7 +59,7 @@ class SimConfig:
             raise ConfigError(f"walls must hold true/false per axis, not {self.walls!r}")
         if any(h <= l for l, h in zip(self.box_lo, self.box_hi)):
             raise ConfigError(f"empty box {self.box_lo}..{self.box_hi}")
-        for name in ("method", "kernel", "h_mode", "sums", "impedance"):
+        for name in ("method", "kernel", "h_mode", "sums", "density", "impedance"):
             if not isinstance(getattr(self, name), str):
                 raise ConfigError(f"{name} must be a name, not {getattr(self, name)!r}")
         if not isinstance(self.methods, (tuple, list)) or not self.methods or \
@@ -69,6 +71,8 @@ class SimConfig:
             raise ConfigError(f"h_mode must be 'constant' or 'adaptive', not {self.h_mode!r}")
         if self.sums not in SUMS:
             raise ConfigError(f"sums must be one of {', '.join(SUMS)}, not {self.sums!r}")
+        if self.density not in DENSITIES:
+            raise ConfigError(f"density must be one of {', '.join(DENSITIES)}, not {self.density!r}")
         if self.impedance not in IMPEDANCES:
             raise ConfigError(f"impedance must be one of {', '.join(IMPEDANCES)}, not {self.impedance!r}")
         _number(self, "gamma", lo=1.0, lo_open=True)

@@ -77,6 +77,9 @@ class InitialState:
         with np.errstate(all="ignore"):
             u = eos.u_from_p_np(arrays["rho"], p) if p is not None else _shaped(self.u, "u", n)
         _check(u, "u", lambda a: a >= 0, ">= 0")
+        if cfg.density == "energy":  # rho_i = q_i / u_i (tisph/physics/density.py)
+            _check(u, "u", lambda a: a > 0, "> 0 for the energy-weighted density, density=energy; "
+                   "cold gas needs density=mass")
         if self.h is None:
             h = cfg.eta_h * (arrays["m"] / arrays["rho"]) ** (1.0 / cfg.dim)
         else:

@@ -103,6 +103,7 @@ class GhostParticles:
         self.x = _vec(dim)
         self.v = _vec(dim)
         self.m = ti.field(float)
+        self.u = ti.field(float)  # the source's u: read only by the energy-weighted density (physics/density.py)
         self.rho = ti.field(float)
         self.p = ti.field(float)
         self.c = ti.field(float)
@@ -116,7 +117,7 @@ class GhostParticles:
         self.count = ti.field(ti.i32, shape=())   # ghosts in use this step (may exceed capacity: grow)
         self.extra = _extra_fields(self, extra)
         fb = ti.FieldsBuilder()  # one array per field, as for the reals
-        for f in (self.x, self.v, self.m, self.rho, self.p, self.c, self.h, self.src, self.flip, self.src_tmp,
+        for f in (self.x, self.v, self.m, self.u, self.rho, self.p, self.c, self.h, self.src, self.flip, self.src_tmp,
                   self.flip_tmp, self.cell, self.order, *self.extra):
             fb.dense(ti.i, capacity).place(f)
         self._tree = fb.finalize()

@@ -8,6 +8,7 @@ method: the method contributes only its `force_pair` hook.
 import taichi as ti
 
 from ..backend import float_bits_int
+from ..physics import density as density_estimate
 from .sums import PairSums
 
 
@@ -31,12 +32,14 @@ def may_interact(kernel: ti.template(), r2, hbar):
 @ti.data_oriented
 class Passes:
     def __init__(self, *, dim, kernel, eos, method, grid, adaptive_h=False, eta_h=1.3, exact_sums=False,
-                 serial=False, uniform_h=False):
+                 serial=False, uniform_h=False, density="mass"):
         """`serial`: the pair passes run serially (a very small pair count on the CPU, core/loops.py);
-        `uniform_h`: every particle has the same h for the whole run (see `hbar`)."""
+        `uniform_h`: every particle has the same h for the whole run (see `hbar`); `density`: the density
+        estimate, one of physics/density.py's DENSITIES."""
         self.dim, self.kernel, self.eos, self.method, self.grid = dim, kernel, eos, method, grid
         self.serial = bool(serial)
         self.uniform_h = bool(uniform_h)
+        self.energy_density = density == "energy"  # energy-weighted density sum (physics/density.py)
         self.adaptive_h, self.eta_h = bool(adaptive_h), float(eta_h)
         vec = ti.types.vector(dim, float)
         self.extra = dict(method.pair_fields())  # per-particle fields the method's pair hook reads
@@ -61,12 +64,13 @@ class Passes:
     @ti.func
     def _density_hook(self, si: ti.template(), src: ti.template(), j, acc: ti.template()):
         d = si.x - src.x[j]
-        self.rho_sum.add(acc, "rho", src.m[j] * self.kernel.w(d.dot(d), self.hbar(si, src, j)))
+        wgt = density_estimate.weight(self.energy_density, src.m[j], src.u[j])
+        self.rho_sum.add(acc, "rho", wgt * self.kernel.w(d.dot(d), self.hbar(si, src, j)))
 
     @ti.kernel
     def density(self, reals: ti.template(), ghosts: ti.template()):
-        """rho_i = sum_j m_j W(x_ij, hbar_ij) over all neighbours, i itself and wall ghosts included (eq. 1);
-        then p_i (eq. 19) and c_i from the current u_i."""
+        """rho_i = sum_j m_j W(x_ij, hbar_ij) over all neighbours, i itself and wall ghosts included (eq. 1;
+        or its energy-weighted form, physics/density.py); then p_i (eq. 19) and c_i from the current u_i."""
         self.density_loops(reals, ghosts)
 
     @ti.func
@@ -77,7 +81,7 @@ class Passes:
             si = self.view(x=reals.x[i], h=reals.h[i])
             acc = self.rho_sum.zero()
             self.grid.for_each_neighbour(si.x, reals, ghosts, self._density_hook, si, acc)
-            rho = self.rho_sum.value(acc, "rho")
+            rho = density_estimate.from_sum(self.energy_density, self.rho_sum.value(acc, "rho"), reals.u[i])
             p = self.eos.pressure(rho, reals.u[i])
             reals.rho[i] = rho
             reals.p[i] = p

@@ -23,10 +23,12 @@ import taichi as ti
 
 @ti.data_oriented
 class MirrorWalls:
-    def __init__(self, box, serial=False):
-        """`serial`: the ghost-copy loops run serially (small N on the CPU, core/loops.py)."""
+    def __init__(self, box, serial=False, copy_u=False):
+        """`serial`: the ghost-copy loops run serially (small N on the CPU, core/loops.py); `copy_u`: ghosts
+        also get their sources' u (for the energy-weighted density, physics/density.py)."""
         dim = box.dim
         self.serial = serial
+        self.copy_u = bool(copy_u)
         self.dim, self.lo, self.hi, self.walls = dim, list(box.lo), list(box.hi), box.walls
         self.codes = [code for code in itertools.product((0, 1, 2), repeat=dim)
                       if any(code) and all(self.walls[d] or code[d] == 0 for d in range(dim))]
@@ -104,7 +106,7 @@ class MirrorWalls:
 
     @ti.kernel
     def fill_geometry(self, reals: ti.template(), ghosts: ti.template(), n: ti.i32):
-        """What the density pass reads of a ghost: position, mass, smoothing length."""
+        """What the density pass reads of a ghost: position, mass, smoothing length (and u, `copy_u`)."""
         self.fill_geometry_loops(reals, ghosts, n)
 
     @ti.func
@@ -115,6 +117,8 @@ class MirrorWalls:
             ghosts.x[k] = self.mirror(reals.x[i], ghosts.flip[k])
             ghosts.m[k] = reals.m[i]
             ghosts.h[k] = reals.h[i]
+            if ti.static(self.copy_u):
+                ghosts.u[k] = reals.u[i]
 
     @ti.kernel
     def fill_gradients(self, reals: ti.template(), ghosts: ti.template(), n: ti.i32):
