@@ -113,26 +113,30 @@ def closest_pair(x):
     return float(np.sqrt(d2.min()))
 
 
-@pytest.mark.parametrize("kernel,clumps", [("gaussian-tc", False), ("gaussian", True)])
-def test_light_particles_do_not_clump(cpu64, kernel, clumps):
+@pytest.mark.parametrize("kernel,density,clumps", [("gaussian-tc", "energy", False), ("gaussian-tc", "mass", False),
+                                                   ("gaussian", "mass", True)])
+def test_light_particles_do_not_clump(cpu64, kernel, density, clumps):
     # Given the implosion at n = 41 with riemann (constant h: behind the shock the light gas is compressed
     # 4-6x, so h grows to ~3 local spacings), at t = 0.05, 0.10, ..., 0.30 (after the start-up transient of
     # the diaphragm),
-    cfg, sim = make(41, "riemann", kernel=kernel)
+    cfg, sim = make(41, "riemann", kernel=kernel, density=density)
     dx = 0.3 / 41
     closest = []
     for t in np.arange(1, 7) * 0.05:
         sim.run(t)
         closest.append(closest_pair(sim.state()["x"]) / dx)
-    print(f"{kernel}: closest pair / dx at t = 0.05 ... 0.3: " + " ".join(f"{c:.3g}" for c in closest))
+    print(f"{kernel}, density={density}: closest pair / dx at t = 0.05 ... 0.3: "
+          + " ".join(f"{c:.3g}" for c in closest))
     if clumps:
-        # Then the paper's Gaussian, whose gradient vanishes at r -> 0, lets pairs collapse (measured 0.0036 dx
-        # by t = 0.3: the pressure conduction of u* removes the pressure that would push them apart,
-        # docs/clumping.md): this shows the test can see clumping,
+        # Then the paper's set-up (its Gaussian, whose gradient vanishes at r -> 0, and eq. 1) lets pairs
+        # collapse (measured 0.0036 dx by t = 0.3: the pressure conduction of u* removes the pressure that
+        # would push them apart, docs/clumping.md): this shows the test can see clumping,
         assert min(closest) < 0.05
     else:
-        # and the scene's default, the same W with the Thomas & Couchman gradient, keeps every pair beyond
-        # 0.2 dx (measured >= 0.22): shock compression alone brings neighbours to ~0.3 dx here
+        # and the same W with the Thomas & Couchman gradient keeps every pair beyond 0.2 dx, with either
+        # density (measured >= 0.31 with the scene's energy-weighted density, >= 0.22 with eq. 1): shock
+        # compression alone brings neighbours to ~0.3 dx here. (The paper's Gaussian with the energy-weighted
+        # density does not collapse either, but comes to 0.105 dx at t = 0.05.)
         assert min(closest) > 0.2
 
 
@@ -157,8 +161,9 @@ def test_early_time_diagonal_is_the_planar_riemann_problem(early):
     l1 = l1_error(s, st["rho"][on], rho_e, window)
     # Then L1(rho) against the exact planar solution is below the resolution bound TV x 2h / L: SPH smears
     # each unit of the profile's total variation TV (contact 0.23 + rarefaction 0.54 in the window) over a
-    # zone of about 2h, over a window of length L = 0.2 (first order in h; measured 0.022 at n = 61 and
-    # 0.0134 at n = 121, i.e. about half the bound at both resolutions)
+    # zone of about 2h, over a window of length L = 0.2 (first order in h; measured with the scene's
+    # energy-weighted density 0.0207 at n = 61 and 0.0079 at n = 121, with eq. 1 0.022 and 0.0134: at most
+    # half the bound)
     s_fine = np.linspace(*window, 4001)
     tv = np.abs(np.diff(SCENE.hook("exact_diagonal")(cfg, s_fine, sim.t)[0])).sum()
     h = cfg.options["h_factor"] * dx

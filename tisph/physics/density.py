@@ -15,7 +15,7 @@ rho_i = q_i / u_i, particle by particle. The pair terms of every tisph method ar
 through the volumes V = m / rho (the Riemann methods' m_j p* / (rho_i rho_j) = p* V_i V_j / m_i is the volume
 form DISPH derives, and Yuasa & Mori 2023, New Astronomy, "GDISPH", combine DISPH with a Riemann solver),
 and momentum and total energy stay conserved to round-off for any density (the pair sums stay antisymmetric).
-It needs u > 0 (rho_i = q_i / u_i): cold gas (Noh, Sedov) keeps eq. (1). docs/physics.md §1a.
+It needs u > 0 (rho_i = q_i / u_i): cold gas (Noh, Sedov) keeps eq. (1). docs/physics.md §2a.
 """
 import taichi as ti
 
