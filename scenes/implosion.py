@@ -8,11 +8,11 @@ under x <-> y; n must be odd so that no particle sits on the diaphragm x + y = 0
 one, and meta.json records the n used). Constant h = h_factor dx. Kernel: the paper's Gaussian with the
 Thomas & Couchman gradient (`gaussian-tc`: W unchanged, |grad W| held at its peak for r < h/sqrt(2)), which
 stops light particles in the compressed corner from collapsing onto each other (docs/clumping.md); the
-paper's exact set-up is `--set kernel=gaussian density=mass`. Density: the energy-weighted estimate
-(`density = "energy"`, tisph/physics/density.py), rho_i = sum_j m_j u_j W_ij / u_i, which keeps the pressure
-smooth and the density sharp at the contact between the two gases (8:1 masses on one lattice), where the
-paper's eq. (1) smooths the density jump over the kernel and puts a pressure blip on each side of it
-(docs/physics.md §2a). The shock runs into the corner, reflects,
+paper's exact set-up is `--set kernel=gaussian`. Density: the paper's eq. (1) by default, which reproduces the
+paper's figures (classic's pressure error at the contact); `--set density=energy` (tisph/physics/density.py,
+docs/physics.md §2a) keeps the pressure smooth and the density sharp at the contact between the two gases
+(8:1 masses on one lattice), where eq. (1) smooths the density jump over the kernel: the early diagonal
+error falls 1.6-1.8x for every method and classic's contact pressure error goes. The shock runs into the corner, reflects,
 and drives a jet along the diagonal; the flow stays symmetric about x = y, bitwise: the neighbour sums are
 order-independent fixed-point sums and the arithmetic IEEE (`sums = "exact"`, tisph/core/sums.py; docs/symmetry.md),
 since float sums seed an asymmetry at round-off that the unstable contact grows to 1e-7 by t = 0.6 at
@@ -29,7 +29,7 @@ from tisph.config import SimConfig
 CONFIG = SimConfig(
     dim=2, box_lo=(0.0, 0.0), box_hi=(0.3, 0.3), walls=(True, True), gamma=1.4,
     method="riemann", methods=("classic", "riemann", "riemann-paper"), kernel="gaussian-tc",
-    h_mode="constant", sums="exact", density="energy", n=81, t_end=0.6, frames=30, cfl=0.3,
+    h_mode="constant", sums="exact", n=81, t_end=0.6, frames=30, cfl=0.3,
     options=dict(
         geometry="quarter",    # quarter: [0, 0.3]^2 (canonical, default) | full: [0, 0.6]^2 with the diamond
         h_factor=1.3,          # h = h_factor * dx (constant)

@@ -134,7 +134,7 @@ def test_light_particles_do_not_clump(cpu64, kernel, density, clumps):
         assert min(closest) < 0.05
     else:
         # and the same W with the Thomas & Couchman gradient keeps every pair beyond 0.2 dx, with either
-        # density (measured >= 0.31 with the scene's energy-weighted density, >= 0.22 with eq. 1): shock
+        # density (measured >= 0.22 with eq. 1, the scene's default, >= 0.31 with density=energy): shock
         # compression alone brings neighbours to ~0.3 dx here. (The paper's Gaussian with the energy-weighted
         # density does not collapse either, but comes to 0.105 dx at t = 0.05.)
         assert min(closest) > 0.2
@@ -161,9 +161,8 @@ def test_early_time_diagonal_is_the_planar_riemann_problem(early):
     l1 = l1_error(s, st["rho"][on], rho_e, window)
     # Then L1(rho) against the exact planar solution is below the resolution bound TV x 2h / L: SPH smears
     # each unit of the profile's total variation TV (contact 0.23 + rarefaction 0.54 in the window) over a
-    # zone of about 2h, over a window of length L = 0.2 (first order in h; measured with the scene's
-    # energy-weighted density 0.0207 at n = 61 and 0.0079 at n = 121, with eq. 1 0.022 and 0.0134: at most
-    # half the bound)
+    # zone of about 2h, over a window of length L = 0.2 (first order in h; measured 0.022 at n = 61 and
+    # 0.0134 at n = 121, i.e. about half the bound; with `density=energy` 0.0207 and 0.0079)
     s_fine = np.linspace(*window, 4001)
     tv = np.abs(np.diff(SCENE.hook("exact_diagonal")(cfg, s_fine, sim.t)[0])).sum()
     h = cfg.options["h_factor"] * dx
