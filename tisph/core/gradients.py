@@ -4,7 +4,8 @@
 For every real particle i, gathered over its neighbours j (reals and wall ghosts, V_j = m_j / rho_j,
 grad_i W_ij = F_ij x_ij):
 
-    M_i   = -sum_j V_j F_ij x_ij (x) x_ij          (symmetric, d x d; ~ identity in a full neighbourhood)
+    M_i   = -sum_j V_j F_ij x_ij (x) x_ij          (symmetric, d x d: its upper triangle is summed; ~ identity
+                                                    in a full neighbourhood)
     g_i^q =  sum_j V_j (q_j - q_i) grad_i W_ij     (the plain SPH gradient of q)
     grad q_i = M_i^-1 g_i^q,    grad v_i = Gv_i M_i^-1 with Gv_i = sum_j V_j (v_j - v_i) (x) grad_i W_ij
     (grad_v[k, l] = d v_k / d x_l; for q linear, q_j - q_i = -grad q . x_ij gives g_i^q = M_i grad q)
@@ -30,7 +31,9 @@ class GradientPass:
         vec = ti.types.vector(dim, float)
         mat = ti.types.matrix(dim, dim, float)
         self.view = ti.types.struct(x=vec, v=vec, rho=float, p=float, h=float)
-        self.sums = PairSums(exact_sums, dict(m=(dim, dim), gv=(dim, dim), gp=(dim,), gr=(dim,)))
+        # M is symmetric: its upper triangle, (a, b) with a <= b, summed (3 of 4 sums in 2D, 6 of 9 in 3D)
+        self.upper = [(a, b) for a in range(dim) for b in range(a, dim)]
+        self.sums = PairSums(exact_sums, dict(m=(len(self.upper),), gv=(dim, dim), gp=(dim,), gr=(dim,)))
 
     @ti.func
     def _hook(self, si: ti.template(), src: ti.template(), j, acc: ti.template()):
@@ -46,10 +49,20 @@ class GradientPass:
         fw = self.kernel.f(r2, hbar)  # 0 beyond the support and for j = i
         vf = src.m[j] / src.rho[j] * fw
         wx = vf * x_ij
-        self.sums.add(acc, "m", -wx.outer_product(x_ij))
+        self.sums.add(acc, "m", ti.Vector([-wx[a] * x_ij[b] for a, b in ti.static(self.upper)]))
         self.sums.add(acc, "gv", (src.v[j] - si.v).outer_product(wx))
         self.sums.add(acc, "gp", (src.p[j] - si.p) * wx)
         self.sums.add(acc, "gr", (src.rho[j] - si.rho) * wx)
+
+    @ti.func
+    def _symmetric(self, upper):
+        """The d x d matrix whose upper triangle (row-major, a <= b) is `upper`."""
+        m = ti.Matrix.zero(float, self.dim, self.dim)
+        for k in ti.static(range(len(self.upper))):
+            a, b = ti.static(self.upper[k])
+            m[a, b] = upper[k]
+            m[b, a] = upper[k]
+        return m
 
     @ti.kernel
     def run(self, reals: ti.template(), ghosts: ti.template()) -> ti.i32:
@@ -65,7 +78,7 @@ class GradientPass:
             si = self.view(x=reals.x[i], v=reals.v[i], rho=reals.rho[i], p=reals.p[i], h=reals.h[i])
             acc = self.sums.zero()
             self.grid.for_each_neighbour(si.x, reals, ghosts, self._hook, si, acc)
-            m = self.sums.value(acc, "m")
+            m = self._symmetric(self.sums.value(acc, "m"))
             gv = self.sums.value(acc, "gv")
             gp = self.sums.value(acc, "gp")
             gr = self.sums.value(acc, "gr")
