@@ -184,22 +184,40 @@ def test_gresho_error_falls_faster_than_riemanns(cpu64):
     assert ratio["riemann-muscl"] > ratio["riemann"] * 1.1
 
 
-def test_skipping_candidates_beyond_the_support_changes_no_bit(cpu64, monkeypatch):
-    # Given a walled random 2D state with riemann-muscl, stepped once with its force hook evaluated for every
-    # candidate of the neighbour cells and once with the candidates beyond the support skipped first
-    # (methods/base.py `heavy_pair`; core/passes.py), with the order-independent exact sums,
+def skip_and_full_states(steps=4):
+    """riemann-muscl on a walled random 2D state with exact sums, stepped `steps` times with its force hook
+    evaluated for every candidate of the neighbour cells (heavy_pair False) and with the candidates beyond
+    the support skipped first (True; methods/base.py `heavy_pair`, core/passes.py): {skip: state}. Call it in
+    a runtime with IEEE arithmetic (fast-math off), as exact sums run: with fast-math the two compiled
+    variants of the pass may contract or reassociate differently (measured 2e-16 apart in v)."""
     import dataclasses
     from tisph.physics.methods.riemann_muscl import RiemannMUSCL
     from support import random_box_state
     out = {}
     for skip in (True, False):
-        monkeypatch.setattr(RiemannMUSCL, "heavy_pair", skip)
+        RiemannMUSCL.heavy_pair = skip
         cfg, state = random_box_state(2, 16, seed=5, walls=True, h_spread=0.2, method="riemann-muscl")
         sim = Simulation(dataclasses.replace(cfg, sums="exact"), state)
-        for _ in range(4):
+        for _ in range(steps):
             sim.step(sim.dt)
         out[skip] = sim.state()
+    RiemannMUSCL.heavy_pair = True
+    return out
+
+
+def test_skipping_candidates_beyond_the_support_changes_no_bit():
+    # Given the walled random 2D state with riemann-muscl and exact sums, stepped 4 times with and without the
+    # skip of the candidates beyond the support, in a process with IEEE arithmetic (the exact sums' setting),
+    import subprocess
+    import sys
+    from pathlib import Path
+    tests = Path(__file__).parent
+    script = ("import numpy as np; from tisph import backend; backend.init('cpu', 'f64', fast_math=False, "
+              "quiet=True); from test_second_order import skip_and_full_states; out = skip_and_full_states(); "
+              "print(*[k for k in ('x', 'v', 'u', 'rho', 'a', 'du') "
+              "if not np.array_equal(out[True][k], out[False][k])], 'differ')")
+    proc = subprocess.run([sys.executable, "-c", script], cwd=tests, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
     # Then every field is equal bit for bit: a skipped candidate's terms are exact zeros (the kernel is 0
     # beyond its support and the skip radius is a hair wider), and exact sums do not depend on the order
-    for key in ("x", "v", "u", "rho", "a", "du"):
-        assert np.array_equal(out[True][key], out[False][key]), key
+    assert proc.stdout.strip().splitlines()[-1] == "differ", proc.stdout

@@ -1,33 +1,35 @@
-"""A time step in three kernel launches, for small N on the CPU (docs/performance.md §2c).
+"""A time step in two kernel launches, for small N on the CPU (docs/performance.md §2c).
 
 Each `@ti.kernel` call from Python costs 20-50 µs on this machine kind before any work is done (argument
 extraction, the launch context, the return values), and a step of `Simulation` makes about 14 of them. At
 small N, where the light loops and even the pair passes run serially (core/loops.py), that is most of a
 step: Sod with 1000 particles spent ~0.65 ms of its 1.0 ms step in Python. Here the same loops, the `_loops`
-functions that the separate kernels also call, are composed into three kernels:
+functions that the separate kernels also call, are composed into two kernels:
 
-  advance   kick-drift (wall crossings counted in `counts`), binning and gather of the reals, ghost
-            generation; returns the ghosts needed
-  evaluate  ghost binning, ghost geometry, [the per-cell reach,] density + EOS, ghost state, [gradients and
-            their ghost copies (fallbacks counted in `counts`),] force pass
-  finish    second kick with the failure check, the next time step into `dt_next` [and adaptive h];
-            returns the first bad particle or -1
+  advance_evaluate  kick-drift (wall crossings counted in `counts`), binning and gather of the reals, ghost
+                    generation; then ghost binning, ghost geometry, [the per-cell reach,] density + EOS, ghost
+                    state, [gradients and their ghost copies (fallbacks counted in `counts`),] force pass;
+                    returns the ghosts needed (more than their capacity: the evaluation is discarded, and
+                    after the ghosts grew `evaluate` runs the second half alone)
+  finish            second kick with the failure check, the next time step into `dt_next` [and adaptive h];
+                    returns the first bad particle or -1
 
 in the same order as the separate kernels, so a fused step gives the same bits as an unfused one (test:
 tests/test_neighbours.py::test_fused_step_changes_no_bit). Between the kernels Python only decides what the
 separate path decides too: more ghosts than their capacity (grow and generate again, then evaluate).
+(Three launches before, with `advance` and `evaluate` apart: Sod 1000 riemann 0.80-0.87 s of stepping.)
 What crosses into Python is kept small, since arguments and return values cost too (measured per call: a
 kernel with no argument 11 µs, each float argument ~2.5 µs, an i32 return ~6 µs, an f64 return ~14 µs, a
 vector argument of 8 floats ~45 µs, each `@ti.data_oriented` object passed as a `ti.template()` argument
-~15 µs (Taichi's argument checks go through its slow attribute lookup); a 0-d field read ~5 µs): the three
+~15 µs (Taichi's argument checks go through its slow attribute lookup); a 0-d field read ~5 µs): the
 kernels are closures over the particle sets and the step's objects (built again if the ghosts grow), the
 cell geometry is set by its own kernel when it changes (for adaptive h only when h crosses a power of
 2^(1/8), simulation.py), and the counters accumulate in a field.
 
 Used where the light loops are serial (`light_serial`). Exact sums re-run a pass whose units do not fit
 its terms (core/sums.py), a decision the separate kernels take between the passes; here Python checks
-the passes' units after `evaluate`, in pass order, and if one must change the step is done again from the
-state saved at the top of `advance` (`saved`, `restore`), the later passes keeping their units: the same
+the passes' units after the evaluation, in pass order, and if one must change the step is done again from the
+state saved at the top of `advance_evaluate` (`saved`, `restore`), the later passes keeping their units: the same
 sequence of pass evaluations as the separate kernels, so the same bits. That happens in the first steps
 and where the flow changes 16x, not in a step of a settled run.
 """
@@ -35,7 +37,7 @@ import taichi as ti
 
 
 class FusedStep:
-    """The three kernels over `reals` and `ghosts` (a new FusedStep when the ghosts are replaced)."""
+    """The kernels over `reals` and `ghosts` (a new FusedStep when the ghosts are replaced)."""
 
     def __init__(self, *, reals, ghosts, integrator, grid, walls, passes, gradients, check, support, h_max, h_min,
                  counts=None, saved=None):
@@ -52,8 +54,8 @@ class FusedStep:
         keep = self.saved is not None
         saved = self.saved
 
-        @ti.kernel
-        def advance(dt: float, radius: float) -> ti.i32:
+        @ti.func
+        def advance_loops(dt, radius):
             if ti.static(keep):
                 _copy_loops(reals.permuted, saved[0], reals.n, integrator.serial)
                 for k in ti.static(range(2)):
@@ -63,8 +65,8 @@ class FusedStep:
             reals.gather_loops(g.order)
             return walls.generate_loops(reals, ghosts, radius)
 
-        @ti.kernel
-        def evaluate(n: ti.i32):
+        @ti.func
+        def evaluate_loops(n, count):
             g.bin_loops(ghosts.x, n, ghosts.cell, g.gcount, g.gstart, ghosts.order)
             g.gather_ghosts_loops(ghosts, n)
             walls.fill_geometry_loops(reals, ghosts, n)
@@ -73,9 +75,24 @@ class FusedStep:
             passes.density_loops(reals, ghosts)
             walls.fill_state_loops(reals, ghosts, n)
             if ti.static(has_gradients):
-                counts[1] += gradients.run_loops(reals, ghosts)
+                counts[1] += ti.select(count, gradients.run_loops(reals, ghosts), 0)
                 walls.fill_gradients_loops(reals, ghosts, n)
             passes.force_loops(reals, ghosts)
+
+        @ti.kernel
+        def advance_evaluate(dt: float, radius: float) -> ti.i32:
+            # advance, then evaluate in the same launch; with more ghosts than their capacity the evaluation
+            # sees only the first `capacity` of them and is thrown away (Python grows the ghosts and calls
+            # `evaluate`); its fallbacks are not counted. The loops stay at the kernel's top level (a loop
+            # inside an `if` would not run in parallel).
+            n = advance_loops(dt, radius)
+            fits = n <= ghosts.capacity
+            evaluate_loops(ti.min(n, ghosts.capacity), fits)
+            return n
+
+        @ti.kernel
+        def evaluate(n: ti.i32):
+            evaluate_loops(n, True)
 
         @ti.kernel
         def finish(dt: float, cfl: float) -> ti.i32:
@@ -83,7 +100,7 @@ class FusedStep:
             dt_next[None] = passes.finish_step_loops(reals, integrator, cfl, h_max, h_min)
             return bad
 
-        self.advance, self.evaluate, self.finish = advance, evaluate, finish
+        self.advance_evaluate, self.evaluate, self.finish = advance_evaluate, evaluate, finish
         self.restore = None
         if keep:
             @ti.kernel

@@ -25,7 +25,7 @@ from .passes import Passes
 from .walls import MirrorWalls
 
 
-FUSE_STEPS = True  # small N on the CPU: a step in three launches (core/fused_step.py)
+FUSE_STEPS = True  # small N on the CPU: a step in two launches (core/fused_step.py)
 UNIFORM_H_PATH = True  # one h everywhere, for the whole run: hbar_ij = h_i in the pair passes (passes.py `hbar`)
 
 
@@ -89,7 +89,7 @@ class Simulation:
         self._crossings = 0  # particles reflected at a wall so far (walls.py, "Crossing")
         self.n_ghosts = 0
         self._grid_key = None  # (largest support, cell width) the grid was last set for
-        # small N on the CPU: a step in three launches (core/fused_step.py), the same bits
+        # small N on the CPU: a step in two launches (core/fused_step.py), the same bits
         self.fuse = FUSE_STEPS and self.serial
         self.fused = None  # built for the ghosts in use (_fused_for)
         self._prime()
@@ -197,7 +197,7 @@ class Simulation:
         self._fused_finish(self.fused.finish(0.0, self.cfg.cfl))
 
     def _fused_step(self, dt):
-        """`step` in three launches (core/fused_step.py): the same loops in the same order."""
+        """`step` in two launches (core/fused_step.py): the same loops in the same order."""
         self._fused_advance_evaluate(dt)
         bad = self.fused.finish(dt, self.cfg.cfl)
         self.t += dt
@@ -216,13 +216,13 @@ class Simulation:
         reruns = [0] * len(in_order)
         while True:
             self._fused_for(self.ghosts)
-            n = self.fused.advance(dt, radius)
-            if n > self.ghosts.capacity:  # grow and retry: never drop a ghost
+            n = self.fused.advance_evaluate(dt, radius)
+            if n > self.ghosts.capacity:  # grow, generate again and evaluate: never drop a ghost
                 self.ghosts = GhostParticles(self.dim, 2 * n, self.extra)
                 n = self.walls.generate(self.reals, self.ghosts, radius)
                 self._fused_for(self.ghosts)
+                self.fused.evaluate(n)
             self.n_ghosts = n
-            self.fused.evaluate(n)
             changed = next((k for k, sums in enumerate(in_order)
                             if self.exact_sums and reruns[k] < 2 and sums.settle()), None)
             if changed is None:
