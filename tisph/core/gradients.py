@@ -50,7 +50,7 @@ class GradientPass:
         vf = src.m[j] / src.rho[j] * fw
         wx = vf * x_ij
         # -vf (x_a x_b): x_a x_b = x_b x_a in IEEE arithmetic, so a mirror image (axes swapped) gets the same
-        # bits in the swapped entries ((vf x_a) x_b would not: the implosion's x <-> y symmetry broke at 1e-4)
+        # bits in the swapped entries ((vf x_a) x_b would not: the implosion's x <-> y symmetry broke, 8e-5 at n = 41)
         self.sums.add(acc, "m", ti.Vector([-vf * (x_ij[a] * x_ij[b]) for a, b in ti.static(self.upper)]))
         self.sums.add(acc, "gv", (src.v[j] - si.v).outer_product(wx))
         self.sums.add(acc, "gp", (src.p[j] - si.p) * wx)

@@ -64,8 +64,11 @@ class Passes:
     @ti.func
     def _density_hook(self, si: ti.template(), src: ti.template(), j, acc: ti.template()):
         d = si.x - src.x[j]
-        wgt = density_estimate.weight(self.energy_density, src.m[j], src.u[j])
-        self.rho_sum.add(acc, "rho", wgt * self.kernel.w(d.dot(d), self.hbar(si, src, j)))
+        if ti.static(self.energy_density):  # u is loaded only for this density
+            wgt = density_estimate.energy_weight(src.m[j], src.u[j])
+            self.rho_sum.add(acc, "rho", wgt * self.kernel.w(d.dot(d), self.hbar(si, src, j)))
+        else:
+            self.rho_sum.add(acc, "rho", src.m[j] * self.kernel.w(d.dot(d), self.hbar(si, src, j)))
 
     @ti.kernel
     def density(self, reals: ti.template(), ghosts: ti.template()):

@@ -21,12 +21,9 @@ import taichi as ti
 
 
 @ti.func
-def weight(energy: ti.template(), m_j, u_j):
-    """The weight of W_ij in the density sum: m_j (eq. 1) or m_j u_j (energy-weighted)."""
-    w = m_j
-    if ti.static(energy):
-        w = m_j * u_j
-    return w
+def energy_weight(m_j, u_j):
+    """The weight of W_ij in the energy-weighted density sum, m_j u_j (eq. 1's is m_j)."""
+    return m_j * u_j
 
 
 @ti.func
