@@ -193,15 +193,17 @@ def skip_and_full_states(steps=4):
     import dataclasses
     from tisph.physics.methods.riemann_muscl import RiemannMUSCL
     from support import random_box_state
-    out = {}
-    for skip in (True, False):
-        RiemannMUSCL.heavy_pair = skip
-        cfg, state = random_box_state(2, 16, seed=5, walls=True, h_spread=0.2, method="riemann-muscl")
-        sim = Simulation(dataclasses.replace(cfg, sums="exact"), state)
-        for _ in range(steps):
-            sim.step(sim.dt)
-        out[skip] = sim.state()
-    RiemannMUSCL.heavy_pair = True
+    out, kept = {}, RiemannMUSCL.heavy_pair
+    try:
+        for skip in (True, False):
+            RiemannMUSCL.heavy_pair = skip
+            cfg, state = random_box_state(2, 16, seed=5, walls=True, h_spread=0.2, method="riemann-muscl")
+            sim = Simulation(dataclasses.replace(cfg, sums="exact"), state)
+            for _ in range(steps):
+                sim.step(sim.dt)
+            out[skip] = sim.state()
+    finally:
+        RiemannMUSCL.heavy_pair = kept
     return out
 
 

@@ -29,7 +29,6 @@ class GradientPass:
         self.uniform_h = bool(uniform_h)  # one h for every particle and the whole run (passes.pair_h)
         self.serial = bool(serial)  # a very small pair count on the CPU: serial (core/loops.py)
         vec = ti.types.vector(dim, float)
-        mat = ti.types.matrix(dim, dim, float)
         self.view = ti.types.struct(x=vec, v=vec, rho=float, p=float, h=float)
         # M is symmetric: its upper triangle, (a, b) with a <= b, summed (3 of 4 sums in 2D, 6 of 9 in 3D)
         self.upper = [(a, b) for a in range(dim) for b in range(a, dim)]

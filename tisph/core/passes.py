@@ -35,7 +35,7 @@ class Passes:
                  serial=False, uniform_h=False, density="mass"):
         """`serial`: the pair passes run serially (a very small pair count on the CPU, core/loops.py);
         `uniform_h`: every particle has the same h for the whole run (see `hbar`); `density`: the density
-        estimate, one of physics/density.py's DENSITIES."""
+        estimate, one of tisph.config.DENSITIES (physics/density.py)."""
         self.dim, self.kernel, self.eos, self.method, self.grid = dim, kernel, eos, method, grid
         self.serial = bool(serial)
         self.uniform_h = bool(uniform_h)
@@ -64,11 +64,10 @@ class Passes:
     @ti.func
     def _density_hook(self, si: ti.template(), src: ti.template(), j, acc: ti.template()):
         d = si.x - src.x[j]
+        wgt = src.m[j]
         if ti.static(self.energy_density):  # u is loaded only for this density
-            wgt = density_estimate.energy_weight(src.m[j], src.u[j])
-            self.rho_sum.add(acc, "rho", wgt * self.kernel.w(d.dot(d), self.hbar(si, src, j)))
-        else:
-            self.rho_sum.add(acc, "rho", src.m[j] * self.kernel.w(d.dot(d), self.hbar(si, src, j)))
+            wgt = density_estimate.energy_weight(wgt, src.u[j])
+        self.rho_sum.add(acc, "rho", wgt * self.kernel.w(d.dot(d), self.hbar(si, src, j)))
 
     @ti.kernel
     def density(self, reals: ti.template(), ghosts: ti.template()):

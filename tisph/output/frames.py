@@ -170,8 +170,8 @@ class FrameSink:
         if self.interp is None:
             self.interp = self._make_interp(self._interp_key, n)
         images = {}
-        imgs = self.interp.interpolate_fields(st["x"], st["m"], st["rho"], st["h"], [st[key] for _, key, _ in FIELDS],
-                                              normalise=True)   # one gather for every field
+        qs = [st[key] for _, key, _ in FIELDS]
+        imgs = self.interp.interpolate_fields(st["x"], st["m"], st["rho"], st["h"], qs, normalise=True)  # one gather
         for (name, key, _), img in zip(FIELDS, imgs):
             lim = self.ranges[key] or (float(np.nanmin(img)), float(np.nanmax(img)))
             rgb = self.renderers[name].render(img, title=f"{method}: {name}, t = {t:.3f}", vmin=lim[0], vmax=lim[1],
