@@ -8,8 +8,10 @@ free edge cannot reach r < 0.4 by t = 0.6. The lattice is PySPH's: cell centres 
 about both axes, no particle at the origin.
 Exact (Noh 1987; tisph.analysis.noh): a shock at r_s = t/3 (0.2 at t = 0.6), behind it rho = 16, p = 16/3,
 v = 0 (3D: 64, 64/3), ahead rho = 1 + t/r (3D: (1 + t/r)^2). Adaptive h (eta_h = 1.5 = PySPH's h/dx);
-`--set h_mode=constant` keeps h = eta_h dx. Metrics (error_norms): mean rho over r < 0.1 (wall heating),
-volume-weighted L1 of rho, p, v_r over r < 0.4, shock radius at half height of the jump.
+`--set h_mode=constant` keeps h = eta_h dx. Artificial conduction (alpha_u = 1 with the approach speed as its
+signal speed, tisph/physics/conduction.py) lets the excess heat of the first stagnation leave the centre (Noh's
+own remedy for wall heating); `--set conduction=0` runs without it. Metrics (error_norms): mean rho over
+r < 0.1 (wall heating), volume-weighted L1 of rho, p, v_r over r < 0.4, shock radius at half height of the jump.
     python -m tisph scenes/noh.py                                   # n = 100, 3 methods, t = 0.6
     python -m tisph scenes/noh.py --set geometry=spherical          # 3D, 20^3 particles (slow: see DEFAULTS_3D)
 """
@@ -22,6 +24,7 @@ CONFIG = SimConfig(
     dim=2, box_lo=(-1.0, -1.0), box_hi=(1.0, 1.0), walls=(False, False), gamma=5.0 / 3.0,
     method="riemann", methods=("classic", "riemann", "riemann-muscl"), kernel="gaussian",
     h_mode="adaptive", eta_h=1.5, n=100, t_end=0.6, frames=30, cfl=0.3,
+    conduction=1.0,  # artificial conduction against wall heating (physics/conduction.py; Noh 1987's own remedy)
     options=dict(
         geometry="cylindrical",  # cylindrical: 2D | spherical: 3D, the cube [-1, 1]^3 (n 20, cubic, eta_h 1.2)
         boundary="open",         # open: no walls (PySPH's free edge) | walls: mirror walls on every axis

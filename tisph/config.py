@@ -13,6 +13,7 @@ import numpy as np
 from .errors import ConfigError
 
 SUMS = ("float", "exact")  # neighbour sums (tisph/core/sums.py): plain float, or order-independent fixed point
+CONDUCTIONS = ("velocity", "pressure")  # signal speeds of the artificial conduction (tisph/physics/conduction.py)
 DENSITIES = ("mass", "energy")  # the density estimate (tisph/physics/density.py): eq. (1), or energy-weighted
 IMPEDANCES = ("acoustic", "two-shock")  # Z of the Riemann methods (physics/riemann_solvers.py): rho c, or shock-corrected
 
@@ -30,6 +31,8 @@ class SimConfig:
     h_mode: str = "constant"             # "constant" (h from the scene) or "adaptive" (physics.md §1)
     sums: str = "float"                  # neighbour sums: "float" or "exact" (order-independent, core/sums.py)
     density: str = "mass"                # density estimate: "mass" (eq. 1) or "energy" (u-weighted, physics/density.py)
+    conduction: float = 0.0              # artificial conduction alpha_u (physics/conduction.py); 0: none
+    conduction_speed: str = "velocity"   # its signal speed: "velocity" (approach) or "pressure" (Price 2008)
     impedance: str = "two-shock"         # Riemann methods' Z: "acoustic" (rho c, the paper) or "two-shock" (physics.md §4a)
     eta_h: float = 1.3                   # adaptive h: h_i = eta_h (m_i / rho_i)^(1/dim)
     alpha: float = 1.0                   # Monaghan viscosity alpha (classic, physics.md §3)
@@ -59,7 +62,7 @@ class SimConfig:
             raise ConfigError(f"walls must hold true/false per axis, not {self.walls!r}")
         if any(h <= l for l, h in zip(self.box_lo, self.box_hi)):
             raise ConfigError(f"empty box {self.box_lo}..{self.box_hi}")
-        for name in ("method", "kernel", "h_mode", "sums", "density", "impedance"):
+        for name in ("method", "kernel", "h_mode", "sums", "density", "impedance", "conduction_speed"):
             if not isinstance(getattr(self, name), str):
                 raise ConfigError(f"{name} must be a name, not {getattr(self, name)!r}")
         if not isinstance(self.methods, (tuple, list)) or not self.methods or \
@@ -73,11 +76,14 @@ class SimConfig:
             raise ConfigError(f"sums must be one of {', '.join(SUMS)}, not {self.sums!r}")
         if self.density not in DENSITIES:
             raise ConfigError(f"density must be one of {', '.join(DENSITIES)}, not {self.density!r}")
+        if self.conduction_speed not in CONDUCTIONS:
+            raise ConfigError(f"conduction_speed must be one of {', '.join(CONDUCTIONS)}, not {self.conduction_speed!r}")
         if self.impedance not in IMPEDANCES:
             raise ConfigError(f"impedance must be one of {', '.join(IMPEDANCES)}, not {self.impedance!r}")
         _number(self, "gamma", lo=1.0, lo_open=True)
         _number(self, "eta_h", lo=0.0, lo_open=True)
         _number(self, "alpha", lo=0.0)
+        _number(self, "conduction", lo=0.0)
         _number(self, "beta", lo=0.0)
         _number(self, "cfl", lo=0.0, lo_open=True, hi=1.0)
         _number(self, "t_end", lo=0.0, lo_open=True)

@@ -9,6 +9,7 @@ import taichi as ti
 
 from ..backend import float_bits_int
 from ..physics import density as density_estimate
+from ..physics.conduction import conduction_du
 from .sums import PairSums
 
 
@@ -32,17 +33,21 @@ def may_interact(kernel: ti.template(), r2, hbar):
 @ti.data_oriented
 class Passes:
     def __init__(self, *, dim, kernel, eos, method, grid, adaptive_h=False, eta_h=1.3, exact_sums=False,
-                 serial=False, uniform_h=False, density="mass"):
+                 serial=False, uniform_h=False, density="mass", conduction=0.0, conduction_speed="velocity"):
         """`serial`: the pair passes run serially (a very small pair count on the CPU, core/loops.py);
         `uniform_h`: every particle has the same h for the whole run (see `hbar`); `density`: the density
-        estimate, one of tisph.config.DENSITIES (physics/density.py)."""
+        estimate, one of tisph.config.DENSITIES (physics/density.py); `conduction` > 0: the artificial
+        conduction of physics/conduction.py with alpha_u = conduction and the signal speed `conduction_speed`."""
         self.dim, self.kernel, self.eos, self.method, self.grid = dim, kernel, eos, method, grid
         self.serial = bool(serial)
         self.uniform_h = bool(uniform_h)
         self.energy_density = density == "energy"  # energy-weighted density sum (physics/density.py)
         self.adaptive_h, self.eta_h = bool(adaptive_h), float(eta_h)
         vec = ti.types.vector(dim, float)
+        self.conduction, self.conduction_speed = float(conduction), conduction_speed
         self.extra = dict(method.pair_fields())  # per-particle fields the method's pair hook reads
+        if self.conduction > 0.0:
+            self.extra["u"] = float  # the conduction term reads u_j (reals and ghosts have the field)
         self.view = ti.types.struct(x=vec, v=vec, m=float, rho=float, p=float, c=float, h=float, **self.extra)
         self.bits = float_bits_int()
         # the neighbour sums (core/sums.py: float, or order-independent fixed point for exact_sums)
@@ -54,7 +59,11 @@ class Passes:
         """The pair-loop view of particle j of set s (reals or ghosts share these field names), with the
         method's own pair fields."""
         return self.view(x=s.x[j], v=s.v[j], m=s.m[j], rho=s.rho[j], p=s.p[j], c=s.c[j], h=s.h[j],
-                         **{name: s.pair[name][j] for name in self.extra})
+                         **{name: ti.static(self._extra_field(s, name))[j] for name in self.extra})
+
+    def _extra_field(self, s, name):
+        """The field of `s` behind the view's extra member `name`: the method's pair fields live in s.pair."""
+        return s.u if name == "u" else s.pair[name]
 
     @ti.func
     def hbar(self, si: ti.template(), src: ti.template(), j):
@@ -137,6 +146,9 @@ class Passes:
         fw = self.kernel.f_inv_r(r2, inv_r, hbar)  # grad_i W_ij = fw x_ij; exactly 0 beyond the support
         inside = (r2 > 0.0) & (fw != 0.0)  # neighbours j != i inside the support
         dv, du = self.method.force_pair(si, sj, x_ij, r2, inv_r, hbar, fw)
+        if ti.static(self.conduction > 0.0):
+            du += conduction_du(self.conduction_speed, self.conduction, sj.m, si.u, sj.u, si.rho, sj.rho,
+                                si.p - sj.p, si.v - sj.v, x_ij, r2, inv_r, fw)
         self.force_sum.add(acc, "a", dv)
         self.force_sum.add(acc, "du", du)
         # signal velocity (Monaghan 1997; physics.md §9): v_sig = c_i + c_j - 3 min(0, v_ij.x_ij/r), over neighbours

@@ -70,12 +70,13 @@ class Simulation:
         self.variable_reach = self.adaptive
         self.grid = CellGrid(self.box, self.n, min(need, 4 * self.n + 4096), variable_reach=self.variable_reach,
                              serial=self.serial)
-        self.walls = MirrorWalls(self.box, serial=self.serial, copy_u=cfg.density == "energy")
+        self.walls = MirrorWalls(self.box, serial=self.serial, copy_u=cfg.density == "energy" or cfg.conduction > 0.0)
         self.exact_sums = cfg.sums == "exact"  # order-independent neighbour sums (core/sums.py)
         self.passes = Passes(dim=cfg.dim, kernel=self.kernel, eos=self.eos, method=self.method,
                              grid=self.grid, adaptive_h=self.adaptive, eta_h=cfg.eta_h,
                              exact_sums=self.exact_sums, serial=pair_serial(self.n, cfg.dim),
-                             uniform_h=self.uniform_h, density=cfg.density)
+                             uniform_h=self.uniform_h, density=cfg.density, conduction=cfg.conduction,
+                             conduction_speed=cfg.conduction_speed)
         self.gradients = (GradientPass(dim=cfg.dim, kernel=self.kernel, grid=self.grid, exact_sums=self.exact_sums,
                                        serial=pair_serial(self.n, cfg.dim), uniform_h=self.uniform_h)
                           if self.method.needs_gradients else None)

@@ -33,6 +33,7 @@ class RiemannMUSCL(Riemann):
     needs_gradients = True
     reconstruct_impedance = True
     heavy_pair = True  # the reconstruction costs more than the support test it saves (docs/performance.md §2)
+    splits_dissipation = False  # True: pair_result also gets the coefficient of p*_b alone
 
     def pair_fields(self):
         d = self.dim
@@ -69,19 +70,23 @@ class RiemannMUSCL(Riemann):
         p_star = split_pressure_inv(si.p, z_i, sj.p, z_j, phi, inv_z)
         u_star = contact_velocity_inv(pl, -w_i * inv_r, z_i, pr, -w_j * inv_r, z_j, inv_z)
         coef = 2.0 * sj.m * p_star * (inv * zs * d2)  # 2 m_j p*/(rho_i rho_j)
-        return self.pair_result(si, sj, x_ij, r, inv_r, fw, coef, w_i, u_star)
+        coef_b = 0.0
+        if ti.static(self.splits_dissipation):  # the viscous part p*_b of p* alone (eq. 16), for pair_result
+            coef_b = 2.0 * sj.m * (-z_i * z_j * ti.min(phi, 0.0) * inv_z) * (inv * zs * d2)
+        return self.pair_result(si, sj, x_ij, r, inv_r, fw, coef, coef_b, w_i, u_star)
 
     @ti.func
-    def pair_result(self, si, sj, x_ij, r, inv_r, fw, coef, w_i, u_star):
+    def pair_result(self, si, sj, x_ij, r, inv_r, fw, coef, coef_b, w_i, u_star):
         """(dv_i, du_i) from the pair's 2 m_j p*/(rho_i rho_j) and u*, with grad_i W_ij = fw x_ij (the hook a
-        variant overrides to change the gradient)."""
+        variant overrides to change the gradient; coef_b: the p*_b part of coef, if `splits_dissipation`)."""
         return -coef * fw * x_ij, coef * fw * (w_i + u_star * r)
 
 
 @ti.data_oriented
 class RiemannMUSCLCorrected(RiemannMUSCL):
     """`riemann-muscl-cg`: `riemann-muscl` with corrected kernel gradients in the momentum and energy equations
-    (docs/second_order.md S7): grad_i W_ij becomes G_ij = g + Phi ((C_i + C_j)/2 g - g), g = F x_ij, where C
+    (docs/second_order.md S7): in the terms of p*_a (the impedance-weighted pressure; p*_b, the dissipation,
+    keeps the plain gradient along x_ij), grad_i W_ij becomes G_ij = g + Phi ((C_i + C_j)/2 g - g), g = F x_ij, where C
     is the inverse of the gradient pass's renormalisation matrix M (S1; the identity where M could not be
     inverted) and Phi = max(0, 1 - 10 (|p_i - p_j| / (p_i + p_j) + |rho_i - rho_j| / (rho_i + rho_j))), a
     continuous jump indicator (1 in smooth flow, 0 across a jump of 10 % or more). (C_i + C_j)/2 is
@@ -96,8 +101,10 @@ class RiemannMUSCLCorrected(RiemannMUSCL):
         d["renorm"] = ti.types.matrix(self.dim, self.dim, float)  # C = M^-1 of the gradient pass (S1)
         return d
 
+    splits_dissipation = True  # the corrected gradient multiplies p*_a only
+
     @ti.func
-    def pair_result(self, si, sj, x_ij, r, inv_r, fw, coef, w_i, u_star):
+    def pair_result(self, si, sj, x_ij, r, inv_r, fw, coef, coef_b, w_i, u_star):
         g0 = fw * x_ij
         # smooth = 1 - 10 (|dp| / (p_i + p_j) + |drho| / (rho_i + rho_j)), floored at 0, with one division: a
         # continuous function of the pair's states (a limiter's sign test would flip with round-off where the
@@ -106,5 +113,11 @@ class RiemannMUSCLCorrected(RiemannMUSCL):
         jump = (ti.abs(si.p - sj.p) * rs + ti.abs(si.rho - sj.rho) * ps) / (ps * rs)
         smooth = ti.max(1.0 - 10.0 * jump, 0.0)
         gw = g0 + smooth * ((0.5 * (si.renorm + sj.renorm)) @ g0 - g0)
-        # dv_i, and du_i = coef (v_i - u* e_ij).G_ij with e_ij = -x_ij / r
-        return -coef * gw, coef * (si.v.dot(gw) + u_star * x_ij.dot(gw) * inv_r)
+        # the pressure part p*_a with G_ij, the viscous part p*_b with the plain gradient g0 along x_ij: its
+        # heating is then coef_b (v_i - u* e_ij).g0 for each particle, as in riemann-muscl (with G_ij, whose
+        # direction is not x_ij's, the tangential velocity difference entered it with either sign, and cooled
+        # cold gas below u = 0: the Noh free edge at step 1). du_i = coef (v_i - u* e_ij).G, e_ij = -x_ij / r.
+        coef_a = coef - coef_b
+        dv = -coef_a * gw - coef_b * g0
+        du = coef_a * (si.v.dot(gw) + u_star * x_ij.dot(gw) * inv_r) + coef_b * fw * (w_i + u_star * r)
+        return dv, du
