@@ -18,6 +18,7 @@ Gather only (docs/design.md rule 8): no atomics on floats, bitwise deterministic
 """
 import taichi as ti
 
+from .neighbours import lane_pad
 from .passes import may_interact, pair_h
 from .sums import PairSums
 
@@ -28,6 +29,8 @@ class GradientPass:
         self.dim, self.kernel, self.grid = dim, kernel, grid
         self.uniform_h = bool(uniform_h)  # one h for every particle and the whole run (passes.pair_h)
         self.serial = bool(serial)  # a very small pair count on the CPU: serial (core/loops.py)
+        self.pad = lane_pad(light=True)  # candidate rows padded to the vector width (core/neighbours.py)
+        self.far = ti.Vector([grid.far] * dim)
         vec = ti.types.vector(dim, float)
         self.view = ti.types.struct(x=vec, v=vec, rho=float, p=float, h=float)
         # M is symmetric: its upper triangle, (a, b) with a <= b, summed (3 of 4 sums in 2D, 6 of 9 in 3D)
@@ -35,9 +38,10 @@ class GradientPass:
         self.sums = PairSums(exact_sums, dict(m=(len(self.upper),), gv=(dim, dim), gp=(dim,), gr=(dim,)))
 
     @ti.func
-    def _hook(self, si: ti.template(), src: ti.template(), j, acc: ti.template()):
-        # twelve sums a pair: skip the candidates beyond the support first (docs/performance.md §2)
-        x_ij = si.x - src.x[j]
+    def _hook(self, si: ti.template(), src: ti.template(), j, valid, acc: ti.template()):
+        # twelve sums a pair: skip the candidates beyond the support first (docs/performance.md §2), the padding
+        # lanes of the row (valid False, core/neighbours.lane_pad) too
+        x_ij = si.x - ti.select(valid, src.x[j], si.x + self.far)
         r2 = x_ij.dot(x_ij)
         hbar = pair_h(si, src, j, self.uniform_h)
         if may_interact(self.kernel, r2, hbar):
@@ -78,7 +82,7 @@ class GradientPass:
         for i in range(reals.n):
             si = self.view(x=reals.x[i], v=reals.v[i], rho=reals.rho[i], p=reals.p[i], h=reals.h[i])
             acc = self.sums.zero()
-            self.grid.for_each_neighbour(si.x, reals, ghosts, self._hook, si, acc)
+            self.grid.for_each_candidate(si.x, reals, ghosts, self._hook, si, acc, self.pad)
             m = self._symmetric(self.sums.value(acc, "m"))
             gv = self.sums.value(acc, "gv")
             gp = self.sums.value(acc, "gp")

@@ -36,6 +36,9 @@ class CellGrid:
         self.box_hi = np.asarray(box.hi, float)
         self.n_real = n_real
         self.max_cells = int(max_cells)
+        # where a padded candidate (for_each_candidate, valid False) is put: 1000 box lengths from the particle,
+        # far beyond any support, and finite in f32 (squares ~1e6 L^2)
+        self.far = 1e3 * float(max(self.box_hi - self.box_lo))
         # floats before ints: on Vulkan (lavapipe, Taichi 1.7.4) an f64 0-d field declared after a 0-d i32
         # vector overlapped that vector's second component (the low word of inv_width landed in ncell[1])
         self.lo = ti.Vector.field(dim, float, shape=())     # lower corner of the cell grid
@@ -262,6 +265,19 @@ class CellGrid:
 
     # ------------------------------------------------------------------ the neighbour loop
     @ti.func
+    def for_each_candidate(self, xi, reals: ti.template(), ghosts: ti.template(), hook: ti.template(),
+                           si: ti.template(), acc: ti.template(), pad: ti.template()):
+        """for_each_neighbour with each row's index range rounded up to a multiple of `pad` (a static power of
+        two, 1: none; lane_pad): hook(si, src, j, valid, acc) for the candidates j and the padding ones (valid
+        False: the hook must make them contribute exactly 0, e.g. by placing them `far`). A row's padding never
+        runs past the set's last particle."""
+        c = self.cell_coords(xi)
+        if ti.static(self.variable_reach):
+            self._rows(c, self.reach_of[self.flat(c)], reals, ghosts, hook, si, acc, pad)
+        else:
+            self._rows(c, ti.static(self.reach), reals, ghosts, hook, si, acc, pad)
+
+    @ti.func
     def for_each_neighbour(self, xi, reals: ti.template(), ghosts: ti.template(), hook: ti.template(),
                            si: ti.template(), acc: ti.template()):
         """hook(si, src, j, acc) for every real and ghost j in the (2 reach + 1)^dim cells around xi, row by row
@@ -272,16 +288,17 @@ class CellGrid:
         the reach is the cell's own (update_reach), a run-time number; otherwise the compile-time REACH."""
         c = self.cell_coords(xi)
         if ti.static(self.variable_reach):
-            self._rows(c, self.reach_of[self.flat(c)], reals, ghosts, hook, si, acc)
+            self._rows(c, self.reach_of[self.flat(c)], reals, ghosts, hook, si, acc, 0)
         else:
-            self._rows(c, ti.static(self.reach), reals, ghosts, hook, si, acc)
+            self._rows(c, ti.static(self.reach), reals, ghosts, hook, si, acc, 0)
 
     @ti.func
     def _rows(self, c, reach, reals: ti.template(), ghosts: ti.template(), hook: ti.template(),
-              si: ti.template(), acc: ti.template()):
+              si: ti.template(), acc: ti.template(), pad: ti.template()):
         """The (2 reach + 1)^(dim-1) rows around cell c; row offsets kept as an odometer (the last axis
         fastest; no division per row)."""
         n = self.ncell[None]
+        ncells = self._ncells() if ti.static(pad > 0) else 0
         x0 = ti.max(c[0] - reach, 0)
         x1 = ti.min(c[0] + reach, n[0] - 1)
         rows = 1
@@ -298,10 +315,23 @@ class CellGrid:
                     inside = False
             if inside:
                 base = self.flat(row)
-                for j in range(self.start[base + x0], self.start[base + x1 + 1]):
-                    hook(si, reals, j, acc)
-                for j in range(self.gstart[base + x0], self.gstart[base + x1 + 1]):
-                    hook(si, ghosts, j, acc)
+                if ti.static(pad == 0):  # for_each_neighbour
+                    for j in range(self.start[base + x0], self.start[base + x1 + 1]):
+                        hook(si, reals, j, acc)
+                    for j in range(self.gstart[base + x0], self.gstart[base + x1 + 1]):
+                        hook(si, ghosts, j, acc)
+                elif ti.static(pad == 1):  # for_each_candidate without padding: every j valid
+                    for j in range(self.start[base + x0], self.start[base + x1 + 1]):
+                        hook(si, reals, j, True, acc)
+                    for j in range(self.gstart[base + x0], self.gstart[base + x1 + 1]):
+                        hook(si, ghosts, j, True, acc)
+                else:
+                    s0, s1 = self.start[base + x0], self.start[base + x1 + 1]
+                    for j in range(s0, ti.min(s0 + ((s1 - s0 + pad - 1) & ~(pad - 1)), self.start[ncells])):
+                        hook(si, reals, j, j < s1, acc)
+                    g0, g1 = self.gstart[base + x0], self.gstart[base + x1 + 1]
+                    for j in range(g0, ti.min(g0 + ((g1 - g0 + pad - 1) & ~(pad - 1)), self.gstart[ncells])):
+                        hook(si, ghosts, j, j < g1, acc)
             # next row: the last axis fastest
             carry = True
             for e in ti.static(range(self.dim - 1)):
@@ -312,6 +342,21 @@ class CellGrid:
                     if off[d] > reach:
                         off[d] = -reach
                         carry = True
+
+
+def lane_pad(light):
+    """The multiple that for_each_candidate rounds each row's candidate range up to (1: none). On the CPU in f32
+    the vectorised pair loop takes 16 candidates an iteration (light loops: 8 lanes, interleaved twice) or 8
+    (the force loop) and runs a row's remainder one by one, so a row of ~18 candidates was mostly scalar;
+    padding lanes placed far away are cheaper: implosion n = 315, f32, density 29.1 -> 16.1 ms, force 35.3 ->
+    29.9 ms (benchmarks/NOTES.md, eighth session). In f64 (4 lanes, a vectorised 2-wide remainder) the same
+    padding was slower in the implosion (density 17.8 -> 20.0 ms, force 38.3 -> 44.6 ms), so f64 is not padded;
+    nor is a GPU, where each thread runs its candidates serially and padding would only add work."""
+    from ..backend import current, is_f64
+    cur = current()
+    if cur is None or cur["arch"] != "cpu" or is_f64():
+        return 1
+    return 16 if light else 8
 
 
 def max_cells_for(box, radius, factor=1.0, reach=None):

@@ -10,6 +10,7 @@ import taichi as ti
 from ..backend import float_bits_int
 from ..physics import density as density_estimate
 from ..physics.conduction import conduction_du
+from .neighbours import lane_pad
 from .sums import PairSums
 
 
@@ -50,6 +51,9 @@ class Passes:
             self.extra["u"] = float  # the conduction term reads u_j (reals and ghosts have the field)
         self.view = ti.types.struct(x=vec, v=vec, m=float, rho=float, p=float, c=float, h=float, **self.extra)
         self.bits = float_bits_int()
+        # candidate rows padded to the vector width on the CPU, the padding lanes placed `far` (neighbours.py)
+        self.pad, self.force_pad = lane_pad(light=True), lane_pad(light=False)
+        self.far = ti.Vector([grid.far] * dim)
         # the neighbour sums (core/sums.py: float, or order-independent fixed point for exact_sums)
         self.rho_sum = PairSums(exact_sums, dict(rho=()))
         self.force_sum = PairSums(exact_sums, dict(a=(dim,), du=()), extra=dict(vsig=self.bits))
@@ -71,8 +75,8 @@ class Passes:
 
     # ------------------------------------------------------------------ density, eq. (1)
     @ti.func
-    def _density_hook(self, si: ti.template(), src: ti.template(), j, acc: ti.template()):
-        d = si.x - src.x[j]
+    def _density_hook(self, si: ti.template(), src: ti.template(), j, valid, acc: ti.template()):
+        d = si.x - ti.select(valid, src.x[j], si.x + self.far)
         wgt = src.m[j]
         if ti.static(self.energy_density):  # u is loaded only for this density
             wgt = density_estimate.energy_weight(wgt, src.u[j])
@@ -91,7 +95,7 @@ class Passes:
         for i in range(reals.n):
             si = self.view(x=reals.x[i], h=reals.h[i])
             acc = self.rho_sum.zero()
-            self.grid.for_each_neighbour(si.x, reals, ghosts, self._density_hook, si, acc)
+            self.grid.for_each_candidate(si.x, reals, ghosts, self._density_hook, si, acc, self.pad)
             rho = density_estimate.from_sum(self.energy_density, self.rho_sum.value(acc, "rho"), reals.u[i])
             p = self.eos.pressure(rho, reals.u[i])
             reals.rho[i] = rho
@@ -126,19 +130,21 @@ class Passes:
 
     # ------------------------------------------------------------------ forces, eqs. (2)-(3) or (17)-(18)
     @ti.func
-    def _force_hook(self, si: ti.template(), src: ti.template(), j, acc: ti.template()):
+    def _force_hook(self, si: ti.template(), src: ti.template(), j, valid, acc: ti.template()):
+        xj = ti.select(valid, src.x[j], si.x + self.far)
         if ti.static(self.method.heavy_pair):
             # a costly hook (a second-order method): skip the candidates beyond the support before loading the
             # pair's fields (about half of them, docs/performance.md §2)
-            d = si.x - src.x[j]
+            d = si.x - xj
             if may_interact(self.kernel, d.dot(d), self.hbar(si, src, j)):
-                self._force_terms(si, src, j, acc)
+                self._force_terms(si, src, j, xj, acc)
         else:
-            self._force_terms(si, src, j, acc)
+            self._force_terms(si, src, j, xj, acc)
 
     @ti.func
-    def _force_terms(self, si: ti.template(), src: ti.template(), j, acc: ti.template()):
+    def _force_terms(self, si: ti.template(), src: ti.template(), j, xj, acc: ti.template()):
         sj = self.load(src, j)
+        sj.x = xj
         x_ij = si.x - sj.x
         r2 = x_ij.dot(x_ij)
         hbar = self.hbar(si, src, j)
@@ -171,7 +177,7 @@ class Passes:
         for i in range(reals.n):
             si = self.load(reals, i)
             acc = self.force_sum.zero()
-            self.grid.for_each_neighbour(si.x, reals, ghosts, self._force_hook, si, acc)
+            self.grid.for_each_candidate(si.x, reals, ghosts, self._force_hook, si, acc, self.force_pad)
             reals.a[i] = self.force_sum.value(acc, "a")
             reals.du[i] = self.force_sum.value(acc, "du")
             reals.vsig[i] = ti.bit_cast(acc.vsig, float)
