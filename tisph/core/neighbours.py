@@ -9,7 +9,9 @@ PrefixSumExecutor does not run on ti.cpu (docs/design.md §2.1); the serial scan
 
 A pair loop calls `for_each_neighbour(xi, reals, ghosts, hook, si, acc)`: for each cell row along axis 0
 ((2 reach + 1)^(dim-1) rows, each a contiguous index range of 2 reach + 1 cells) it calls `hook(si, src, j, acc)` for every candidate j of
-both sets; `hook` does the distance test (branch-free) and accumulates into `acc`.
+both sets; `hook` does the distance test (branch-free) and accumulates into `acc`. The pair passes call
+`for_each_candidate`, the same loop whose rows may be padded to the CPU's vector width in f32 (`lane_pad`;
+the hook gets a `valid` flag and puts the padding lanes far away).
 
 Adaptive h (`variable_reach`, every dimension): the cells are sized for the smallest support and every cell has its
 own reach, an exact bound from the supports of the particles around it (`update_reach`, docs/performance.md
