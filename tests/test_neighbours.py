@@ -195,23 +195,24 @@ def test_fused_step_changes_no_bit(cpu64, monkeypatch, dim, h_mode, method, sums
     assert out[True][1:] == out[False][1:]
 
 
-def padded_and_unpadded_states(steps=3):
-    """(f32 CPU, exact sums; called in a subprocess) the states of a walled random 2D riemann-muscl run (density,
-    gradient and force passes) after `steps` steps with the candidate rows padded to the vector width
-    (core/neighbours.lane_pad: 16 / 8 in f32) and without padding."""
+def padded_and_unpadded_states(h_mode, steps=3):
+    """(CPU, exact sums; called in a subprocess after backend.init) the states of a walled random 2D
+    riemann-muscl run (density, gradient and force passes) after `steps` steps with the candidate rows padded
+    to the vector width (core/neighbours.lane_pad: f32 16 / 8; f64 with adaptive h 8 / 4) and without."""
     import dataclasses
+    from tisph.backend import is_f64
     from tisph.core import gradients, passes
     from tisph.core.neighbours import lane_pad
     from tisph.core.simulation import Simulation
     from support import random_box_state
-    assert lane_pad(light=True) == 16 and lane_pad(light=False) == 8
+    want = (8, 4, 8) if is_f64() else (16, 8, 16)
     out = {}
     try:
         for pad in (True, False):
-            passes.lane_pad = gradients.lane_pad = lane_pad if pad else (lambda light: 1)
+            passes.lane_pad = gradients.lane_pad = lane_pad if pad else (lambda grid, light: 1)
             cfg, state = random_box_state(2, 16, seed=7, walls=True, h_spread=0.2, method="riemann-muscl")
-            sim = Simulation(dataclasses.replace(cfg, sums="exact"), state)
-            assert (sim.passes.pad, sim.passes.force_pad, sim.gradients.pad) == ((16, 8, 16) if pad else (1, 1, 1))
+            sim = Simulation(dataclasses.replace(cfg, sums="exact", h_mode=h_mode), state)
+            assert (sim.passes.pad, sim.passes.force_pad, sim.gradients.pad) == (want if pad else (1, 1, 1))
             for _ in range(steps):
                 sim.step(sim.dt)
             out[pad] = sim.state()
@@ -220,17 +221,19 @@ def padded_and_unpadded_states(steps=3):
     return out
 
 
-def test_padding_lanes_change_no_bit():
-    # Given a walled random 2D state with riemann-muscl, exact sums and f32 on the CPU (where the pair loops pad
-    # each candidate row to the vector width with lanes placed 1000 box lengths away), stepped 3 times with
-    # and without the padding, in a process with IEEE arithmetic (the exact sums' setting),
+@pytest.mark.parametrize("fp,h_mode", [("f32", "constant"), ("f64", "adaptive")])
+def test_padding_lanes_change_no_bit(fp, h_mode):
+    # Given a walled random 2D state with riemann-muscl and exact sums on the CPU, in f32 with constant h or in
+    # f64 with adaptive h (where the pair loops pad each candidate row to the vector width with lanes placed
+    # 1000 box lengths away), stepped 3 times with and without the padding, in a process with IEEE arithmetic
+    # (the exact sums' setting),
     import subprocess
     import sys
     from pathlib import Path
     tests = Path(__file__).parent
-    script = ("import numpy as np; from tisph import backend; backend.init('cpu', 'f32', fast_math=False, "
-              "quiet=True); from test_neighbours import padded_and_unpadded_states as f; out = f(); "
-              "print(*[k for k in ('x', 'v', 'u', 'rho', 'a', 'du') "
+    script = (f"import numpy as np; from tisph import backend; backend.init('cpu', '{fp}', fast_math=False, "
+              f"quiet=True); from test_neighbours import padded_and_unpadded_states as f; out = f('{h_mode}'); "
+              "print(*[k for k in ('x', 'v', 'u', 'rho', 'h', 'a', 'du') "
               "if not np.array_equal(out[True][k], out[False][k])], 'differ')")
     proc = subprocess.run([sys.executable, "-c", script], cwd=tests, capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr

@@ -29,7 +29,7 @@ class GradientPass:
         self.dim, self.kernel, self.grid = dim, kernel, grid
         self.uniform_h = bool(uniform_h)  # one h for every particle and the whole run (passes.pair_h)
         self.serial = bool(serial)  # a very small pair count on the CPU: serial (core/loops.py)
-        self.pad = lane_pad(light=True)  # candidate rows padded to the vector width (core/neighbours.py)
+        self.pad = lane_pad(grid, light=True)  # candidate rows padded to the vector width (core/neighbours.py)
         self.far = ti.Vector([grid.far] * dim)
         vec = ti.types.vector(dim, float)
         self.view = ti.types.struct(x=vec, v=vec, rho=float, p=float, h=float)

@@ -10,8 +10,8 @@ PrefixSumExecutor does not run on ti.cpu (docs/design.md §2.1); the serial scan
 A pair loop calls `for_each_neighbour(xi, reals, ghosts, hook, si, acc)`: for each cell row along axis 0
 ((2 reach + 1)^(dim-1) rows, each a contiguous index range of 2 reach + 1 cells) it calls `hook(si, src, j, acc)` for every candidate j of
 both sets; `hook` does the distance test (branch-free) and accumulates into `acc`. The pair passes call
-`for_each_candidate`, the same loop whose rows may be padded to the CPU's vector width in f32 (`lane_pad`;
-the hook gets a `valid` flag and puts the padding lanes far away).
+`for_each_candidate`, the same loop whose rows may be padded to the CPU's vector width (`lane_pad`: f32, and
+f64 with adaptive h; the hook gets a `valid` flag and puts the padding lanes far away).
 
 Adaptive h (`variable_reach`, every dimension): the cells are sized for the smallest support and every cell has its
 own reach, an exact bound from the supports of the particles around it (`update_reach`, docs/performance.md
@@ -346,19 +346,25 @@ class CellGrid:
                         carry = True
 
 
-def lane_pad(light):
-    """The multiple that for_each_candidate rounds each row's candidate range up to (1: none). On the CPU in f32
-    the vectorised pair loop takes 16 candidates an iteration (light loops: 8 lanes, interleaved twice) or 8
-    (the force loop) and runs a row's remainder one by one, so a row of ~18 candidates was mostly scalar;
-    padding lanes placed far away are cheaper: implosion n = 315, f32, density 29.1 -> 16.1 ms, force 35.3 ->
-    29.9 ms (benchmarks/NOTES.md, eighth session). In f64 (4 lanes, a vectorised 2-wide remainder) the same
-    padding was slower in the implosion (density 17.8 -> 20.0 ms, force 38.3 -> 44.6 ms), so f64 is not padded;
-    nor is a GPU, where each thread runs its candidates serially and padding would only add work."""
+def lane_pad(grid, light):
+    """The multiple that for_each_candidate rounds each row's candidate range up to (1: none), for the pair loops
+    over `grid`. On the CPU the vectorised pair loop takes a vector of candidates an iteration (f32: 16 in the
+    light loops, 8 lanes interleaved twice, and 8 in the force loop; f64: 8 and 4) and runs a row's remainder
+    one by one (f64: two at a time), so short rows are much remainder. Padding lanes placed far away are
+    cheaper where rows are short (benchmarks/NOTES.md, eighth session):
+    - f32 (rows of ~18 candidates against 16 lanes): implosion n = 315, density 29.1 -> 16.1 ms, force 35.3 ->
+      29.9 ms;
+    - f64 with variable reach (adaptive h: cells sized for the smallest h, rows of a few candidates): implosion
+      n = 101 at t = 0.05, a step 18.5-18.9 -> 15.8-16.4 ms;
+    - but f64 with one reach (rows of ~18 against 4 lanes and a 2-wide remainder) got slower (implosion
+      n = 101 12.5-13.6 -> 14.4-15.2 ms a step), so it is not padded (the same code as before, bit for bit).
+    Never on a GPU, where each thread runs its candidates serially and padding would only add work."""
     from ..backend import current, is_f64
     cur = current()
-    if cur is None or cur["arch"] != "cpu" or is_f64():
+    if cur is None or cur["arch"] != "cpu" or (is_f64() and not grid.variable_reach):
         return 1
-    return 16 if light else 8
+    lanes = 4 if is_f64() else 8  # AVX2: 256-bit vectors
+    return 2 * lanes if light else lanes
 
 
 def max_cells_for(box, radius, factor=1.0, reach=None):

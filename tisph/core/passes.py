@@ -52,7 +52,7 @@ class Passes:
         self.view = ti.types.struct(x=vec, v=vec, m=float, rho=float, p=float, c=float, h=float, **self.extra)
         self.bits = float_bits_int()
         # candidate rows padded to the vector width on the CPU, the padding lanes placed `far` (neighbours.py)
-        self.pad, self.force_pad = lane_pad(light=True), lane_pad(light=False)
+        self.pad, self.force_pad = lane_pad(grid, light=True), lane_pad(grid, light=False)
         self.far = ti.Vector([grid.far] * dim)
         # the neighbour sums (core/sums.py: float, or order-independent fixed point for exact_sums)
         self.rho_sum = PairSums(exact_sums, dict(rho=()))
