@@ -119,7 +119,8 @@ def test_radial_problems_in_the_sweep(cpu64):
                          n_radial=dict(noh=16, sedov=24), log=lambda *a: None)
     rows = {(r["problem"], r["method"]): r for r in rows}
     # Then Noh completes with both methods to t = 0.6, riemann with the scene's metrics and less wall heating
-    # than classic at this coarse 16^2 (centre density: riemann 8.25, classic 5.6, exact 16; with Z = rho c,
+    # than classic at this coarse 16^2 (centre density with the scene's conduction: riemann 9.26, classic 6.93,
+    # exact 16; without it riemann 8.25, classic 5.6; with Z = rho c,
     # `impedance=acoustic`, riemann had 14.5 here: the two-shock impedance dissipates in the smooth cold
     # convergence ahead of the shock, as a quadratic viscosity does, docs/physics.md §4a), no particle lost,
     noh_c, noh_r = rows[("noh", "classic")], rows[("noh", "riemann")]
@@ -162,3 +163,17 @@ def test_state_summary_matches_the_numpy_minima_and_totals(cpu64):
     rho2, p2, u2, _ = summary()
     finite = np.delete(bad, 5)
     assert u2 == finite.min() and rho2 == rho
+
+
+def test_the_sweep_runs_exact_sums_with_ieee_arithmetic(tmp_path):
+    # Given the stability command with a 1D problem (float sums, fast-math) and then the implosion (exact sums),
+    res = subprocess.run([sys.executable, "-m", "tisph.studies.stability", "--problems", "sod", "implosion",
+                          "--methods", "riemann-muscl", "--n", "100", "--n-2d", "41", "--t-end-2d", "0.3",
+                          "--frames-2d", "6", "--keep-2d", "--out", str(tmp_path), "--quiet"],
+                         capture_output=True, text=True, timeout=600)
+    assert res.returncode == 0, res.stderr
+    rows = {r["problem"]: r for r in json.loads((tmp_path / "stability.json").read_text())["rows"]}
+    # Then the implosion keeps its x <-> y mirror symmetry bit for bit, as in the CLI: the sweep restarts Taichi
+    # with fast-math off for the exact sums (with the sweep's fast-math the error was 2.9e-14 at t = 0.3, n = 41:
+    # contracted products are not symmetric in their operands, core/sums.py).
+    assert rows["implosion"]["status"] == "completed" and rows["implosion"]["symmetry_max"] == 0.0

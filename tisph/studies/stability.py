@@ -2,7 +2,8 @@
 
 Problems (PROBLEMS): the 1D Riemann presets of scenes/riemann_1d.py (sod, 123, strong-shock, wc-blast;
 problems.md §3) and the sealed-box implosion of scenes/implosion.py (problems.md §2; not in the default
-sweep: minutes per method). Each run is a Simulation in this process (one backend.init for the sweep). A run
+sweep: minutes per method). Each run is a Simulation in this process; Taichi is started once, and again when a
+problem's sums need other arithmetic (the implosion's exact sums run with fast-math off, as in the CLI). A run
 that fails (physics.md §10) is recorded with the step, time, particle, field and value of the failure, and
 the sweep goes on. Measured for every run (definitions here, used in the report and docs/stability.md):
 
@@ -258,14 +259,18 @@ def _slim(st):
 
 # ---------------------------------------------------------------- the sweep
 def sweep(problems, methods, *, n, n_2d, t_end_2d, frames_2d, h_compare=("123",), keep_2d=(), n_radial=None,
-          log=print):
+          log=print, for_sums=None):
     """All runs of a sweep; returns (rows, extras) in run order. h_compare: the 1D problems also run with
     constant h (h frozen at its initial value) beside the scene's adaptive h. n_radial: particles per side of
-    the radial problems (noh, sedov, sedov3d; default RADIAL_N), which run to their scenes' end times."""
+    the radial problems (noh, sedov, sedov3d; default RADIAL_N), which run to their scenes' end times.
+    for_sums(sums): called before each problem with its scene's `sums` (main restarts Taichi with the
+    arithmetic those sums need: exact sums run with fast-math off, as in the CLI, core/sums.py)."""
     rows, extras = [], []
     n_radial = dict(RADIAL_N, **(n_radial or {}))
     for problem in problems:
         kind = PROBLEMS[problem].kind
+        if for_sums is not None:
+            for_sums(load_scene(SCENES_DIR / PROBLEMS[problem].scene).resolve(list(PROBLEMS[problem].sets)).sums)
         h_modes = [None] + (["constant"] if problem in h_compare and kind == "tube" else [])
         for h_mode in h_modes:
             for method in methods:
@@ -304,13 +309,26 @@ def build_parser():
 def main(argv=None):
     args = build_parser().parse_args(argv)
     log = (lambda *a: None) if args.quiet else (lambda msg: print(msg, file=sys.stderr, flush=True))
+    from ..core.sums import fast_math_for
+    started = {}
+
+    def for_sums(sums):
+        """(Re)start Taichi when a problem's sums need other arithmetic than the running one (backend.init is
+        the one place that starts it; a restart costs ~1 s, the kernels come from the offline cache)."""
+        fm = fast_math_for(sums)
+        if started.get("fast_math", "none") != fm:
+            started.update(fast_math=fm, info=backend.init(args.arch, args.fp, threads=args.threads,
+                                                           fast_math=fm, quiet=True))
+
     try:
-        info = backend.init(args.arch, args.fp, threads=args.threads)
+        for_sums(load_scene(SCENES_DIR / PROBLEMS[args.problems[0]].scene).resolve(
+            list(PROBLEMS[args.problems[0]].sets)).sums)
+        info = started["info"]
         log(f"tisph.studies.stability on {info['arch']} ({info['fp']}): {', '.join(args.problems)} x "
             f"{', '.join(args.methods)}")
         rows, extras = sweep(args.problems, args.methods, n=args.n, n_2d=args.n_2d, t_end_2d=args.t_end_2d,
                              frames_2d=args.frames_2d, h_compare=tuple(args.h_compare),
-                             keep_2d=tuple(args.keep_2d), log=log,
+                             keep_2d=tuple(args.keep_2d), log=log, for_sums=for_sums,
                              n_radial={k: getattr(args, f"n_{k}") for k in RADIAL_N})
         paths = write_outputs(rows, extras, Path(args.out), backend=info, argv=argv or sys.argv[1:])
     except TisphError as exc:
