@@ -30,7 +30,6 @@ class GradientPass:
         self.uniform_h = bool(uniform_h)  # one h for every particle and the whole run (passes.pair_h)
         self.serial = bool(serial)  # a very small pair count on the CPU: serial (core/loops.py)
         self.pad = lane_pad(grid, light=True)  # candidate rows padded to the vector width (core/neighbours.py)
-        self.far = ti.Vector([grid.far] * dim)
         vec = ti.types.vector(dim, float)
         self.view = ti.types.struct(x=vec, v=vec, rho=float, p=float, h=float)
         # M is symmetric: its upper triangle, (a, b) with a <= b, summed (3 of 4 sums in 2D, 6 of 9 in 3D)
@@ -41,7 +40,7 @@ class GradientPass:
     def _hook(self, si: ti.template(), src: ti.template(), j, valid, acc: ti.template()):
         # twelve sums a pair: skip the candidates beyond the support first (docs/performance.md §2), the padding
         # lanes of the row (valid False, core/neighbours.lane_pad) too
-        x_ij = si.x - ti.select(valid, src.x[j], si.x + self.far)
+        x_ij = si.x - self.grid.candidate_x(si.x, src, j, valid)
         r2 = x_ij.dot(x_ij)
         hbar = pair_h(si, src, j, self.uniform_h)
         if may_interact(self.kernel, r2, hbar):

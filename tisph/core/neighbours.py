@@ -11,7 +11,7 @@ A pair loop calls `for_each_neighbour(xi, reals, ghosts, hook, si, acc)`: for ea
 ((2 reach + 1)^(dim-1) rows, each a contiguous index range of 2 reach + 1 cells) it calls `hook(si, src, j, acc)` for every candidate j of
 both sets; `hook` does the distance test (branch-free) and accumulates into `acc`. The pair passes call
 `for_each_candidate`, the same loop whose rows may be padded to the CPU's vector width (`lane_pad`: f32, and
-f64 with adaptive h; the hook gets a `valid` flag and puts the padding lanes far away).
+f64 with adaptive h; the hook gets a `valid` flag and takes the position from `candidate_x`).
 
 Adaptive h (`variable_reach`, every dimension): the cells are sized for the smallest support and every cell has its
 own reach, an exact bound from the supports of the particles around it (`update_reach`, docs/performance.md
@@ -38,7 +38,7 @@ class CellGrid:
         self.box_hi = np.asarray(box.hi, float)
         self.n_real = n_real
         self.max_cells = int(max_cells)
-        # where a padded candidate (for_each_candidate, valid False) is put: 1000 box lengths from the particle,
+        # where a padding lane (for_each_candidate, valid False) is put by candidate_x: 1000 box lengths away,
         # far beyond any support, and finite in f32 (squares ~1e6 L^2)
         self.far = 1e3 * float(max(self.box_hi - self.box_lo))
         # floats before ints: on Vulkan (lavapipe, Taichi 1.7.4) an f64 0-d field declared after a 0-d i32
@@ -271,13 +271,9 @@ class CellGrid:
                            si: ti.template(), acc: ti.template(), pad: ti.template()):
         """for_each_neighbour with each row's index range rounded up to a multiple of `pad` (a static power of
         two, 1: none; lane_pad): hook(si, src, j, valid, acc) for the candidates j and the padding ones (valid
-        False: the hook must make them contribute exactly 0, e.g. by placing them `far`). A row's padding never
+        False: the hook must make them contribute exactly 0, e.g. at `candidate_x`). A row's padding never
         runs past the set's last particle."""
-        c = self.cell_coords(xi)
-        if ti.static(self.variable_reach):
-            self._rows(c, self.reach_of[self.flat(c)], reals, ghosts, hook, si, acc, pad)
-        else:
-            self._rows(c, ti.static(self.reach), reals, ghosts, hook, si, acc, pad)
+        self._cells(xi, reals, ghosts, hook, si, acc, True, pad)
 
     @ti.func
     def for_each_neighbour(self, xi, reals: ti.template(), ghosts: ti.template(), hook: ti.template(),
@@ -288,19 +284,30 @@ class CellGrid:
         per row (unrolled, 3D's 25 rows made 50 inlined copies of the force pass; compile times in
         benchmarks/NOTES.md, "Exact (order-independent) sums and the run-time row loop"). With variable reach
         the reach is the cell's own (update_reach), a run-time number; otherwise the compile-time REACH."""
+        self._cells(xi, reals, ghosts, hook, si, acc, False, 1)
+
+    @ti.func
+    def candidate_x(self, xi, src: ti.template(), j, valid):
+        """x_j, or for a padding lane (valid False) a point `far` from xi, where every kernel term is 0."""
+        return ti.select(valid, src.x[j], xi + self.far)
+
+    @ti.func
+    def _cells(self, xi, reals: ti.template(), ghosts: ti.template(), hook: ti.template(), si: ti.template(),
+               acc: ti.template(), masked: ti.template(), pad: ti.template()):
         c = self.cell_coords(xi)
         if ti.static(self.variable_reach):
-            self._rows(c, self.reach_of[self.flat(c)], reals, ghosts, hook, si, acc, 0)
+            self._rows(c, self.reach_of[self.flat(c)], reals, ghosts, hook, si, acc, masked, pad)
         else:
-            self._rows(c, ti.static(self.reach), reals, ghosts, hook, si, acc, 0)
+            self._rows(c, ti.static(self.reach), reals, ghosts, hook, si, acc, masked, pad)
 
     @ti.func
     def _rows(self, c, reach, reals: ti.template(), ghosts: ti.template(), hook: ti.template(),
-              si: ti.template(), acc: ti.template(), pad: ti.template()):
+              si: ti.template(), acc: ti.template(), masked: ti.template(), pad: ti.template()):
         """The (2 reach + 1)^(dim-1) rows around cell c; row offsets kept as an odometer (the last axis
-        fastest; no division per row)."""
+        fastest; no division per row). Each row's range of reals, then of ghosts, rounded up to `pad` (> 1)
+        but not past the set's end (start[ncells])."""
         n = self.ncell[None]
-        ncells = self._ncells() if ti.static(pad > 0) else 0
+        ncells = self._ncells() if ti.static(pad > 1) else 0
         x0 = ti.max(c[0] - reach, 0)
         x1 = ti.min(c[0] + reach, n[0] - 1)
         rows = 1
@@ -317,23 +324,18 @@ class CellGrid:
                     inside = False
             if inside:
                 base = self.flat(row)
-                if ti.static(pad == 0):  # for_each_neighbour
-                    for j in range(self.start[base + x0], self.start[base + x1 + 1]):
-                        hook(si, reals, j, acc)
-                    for j in range(self.gstart[base + x0], self.gstart[base + x1 + 1]):
-                        hook(si, ghosts, j, acc)
-                elif ti.static(pad == 1):  # for_each_candidate without padding: every j valid
-                    for j in range(self.start[base + x0], self.start[base + x1 + 1]):
-                        hook(si, reals, j, True, acc)
-                    for j in range(self.gstart[base + x0], self.gstart[base + x1 + 1]):
-                        hook(si, ghosts, j, True, acc)
-                else:
-                    s0, s1 = self.start[base + x0], self.start[base + x1 + 1]
-                    for j in range(s0, ti.min(s0 + ((s1 - s0 + pad - 1) & ~(pad - 1)), self.start[ncells])):
-                        hook(si, reals, j, j < s1, acc)
-                    g0, g1 = self.gstart[base + x0], self.gstart[base + x1 + 1]
-                    for j in range(g0, ti.min(g0 + ((g1 - g0 + pad - 1) & ~(pad - 1)), self.gstart[ncells])):
-                        hook(si, ghosts, j, j < g1, acc)
+                for src, start in ti.static(((reals, self.start), (ghosts, self.gstart))):
+                    s0, s1 = start[base + x0], start[base + x1 + 1]
+                    end = s1
+                    if ti.static(pad > 1):
+                        end = ti.min(s0 + ((s1 - s0 + pad - 1) & ~(pad - 1)), start[ncells])
+                    for j in range(s0, end):
+                        if ti.static(not masked):
+                            hook(si, src, j, acc)
+                        elif ti.static(pad == 1):
+                            hook(si, src, j, True, acc)
+                        else:
+                            hook(si, src, j, j < s1, acc)
             # next row: the last axis fastest
             carry = True
             for e in ti.static(range(self.dim - 1)):

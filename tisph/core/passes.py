@@ -51,9 +51,8 @@ class Passes:
             self.extra["u"] = float  # the conduction term reads u_j (reals and ghosts have the field)
         self.view = ti.types.struct(x=vec, v=vec, m=float, rho=float, p=float, c=float, h=float, **self.extra)
         self.bits = float_bits_int()
-        # candidate rows padded to the vector width on the CPU, the padding lanes placed `far` (neighbours.py)
+        # candidate rows padded to the vector width on the CPU, the padding lanes placed far away (neighbours.py)
         self.pad, self.force_pad = lane_pad(grid, light=True), lane_pad(grid, light=False)
-        self.far = ti.Vector([grid.far] * dim)
         # the neighbour sums (core/sums.py: float, or order-independent fixed point for exact_sums)
         self.rho_sum = PairSums(exact_sums, dict(rho=()))
         self.force_sum = PairSums(exact_sums, dict(a=(dim,), du=()), extra=dict(vsig=self.bits))
@@ -76,7 +75,7 @@ class Passes:
     # ------------------------------------------------------------------ density, eq. (1)
     @ti.func
     def _density_hook(self, si: ti.template(), src: ti.template(), j, valid, acc: ti.template()):
-        d = si.x - ti.select(valid, src.x[j], si.x + self.far)
+        d = si.x - self.grid.candidate_x(si.x, src, j, valid)
         wgt = src.m[j]
         if ti.static(self.energy_density):  # u is loaded only for this density
             wgt = density_estimate.energy_weight(wgt, src.u[j])
@@ -131,7 +130,7 @@ class Passes:
     # ------------------------------------------------------------------ forces, eqs. (2)-(3) or (17)-(18)
     @ti.func
     def _force_hook(self, si: ti.template(), src: ti.template(), j, valid, acc: ti.template()):
-        xj = ti.select(valid, src.x[j], si.x + self.far)
+        xj = self.grid.candidate_x(si.x, src, j, valid)
         if ti.static(self.method.heavy_pair):
             # a costly hook (a second-order method): skip the candidates beyond the support before loading the
             # pair's fields (about half of them, docs/performance.md §2)

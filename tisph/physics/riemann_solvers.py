@@ -63,6 +63,13 @@ def split_pressure_inv(p_i, z_i, p_j, z_j, phi, inv_z):
 
 
 @ti.func
+def viscous_pressure_inv(z_i, z_j, phi, inv_z):
+    """p*_b of split_pressure_inv alone (paper eq. 16): -(Z_i Z_j/(Z_i + Z_j)) min(phi_ij, 0). Symmetric in i
+    and j (for a method that treats the viscous part apart: riemann-muscl-cg)."""
+    return -z_i * z_j * ti.min(phi, 0.0) * inv_z
+
+
+@ti.func
 def contact_velocity(p_l, u_l, z_l, p_r, u_r, z_r):
     """u* alone (physics.md §4)."""
     return contact_velocity_inv(p_l, u_l, z_l, p_r, u_r, z_r, 1.0 / (z_l + z_r))

@@ -258,6 +258,12 @@ def _slim(st):
 
 
 # ---------------------------------------------------------------- the sweep
+def problem_sums(problem):
+    """The neighbour sums (config.SUMS) that the problem's scene runs with."""
+    prob = PROBLEMS[problem]
+    return load_scene(SCENES_DIR / prob.scene).resolve(list(prob.sets)).sums
+
+
 def sweep(problems, methods, *, n, n_2d, t_end_2d, frames_2d, h_compare=("123",), keep_2d=(), n_radial=None,
           log=print, for_sums=None):
     """All runs of a sweep; returns (rows, extras) in run order. h_compare: the 1D problems also run with
@@ -270,7 +276,7 @@ def sweep(problems, methods, *, n, n_2d, t_end_2d, frames_2d, h_compare=("123",)
     for problem in problems:
         kind = PROBLEMS[problem].kind
         if for_sums is not None:
-            for_sums(load_scene(SCENES_DIR / PROBLEMS[problem].scene).resolve(list(PROBLEMS[problem].sets)).sums)
+            for_sums(problem_sums(problem))
         h_modes = [None] + (["constant"] if problem in h_compare and kind == "tube" else [])
         for h_mode in h_modes:
             for method in methods:
@@ -321,8 +327,7 @@ def main(argv=None):
                                                            fast_math=fm, quiet=True))
 
     try:
-        for_sums(load_scene(SCENES_DIR / PROBLEMS[args.problems[0]].scene).resolve(
-            list(PROBLEMS[args.problems[0]].sets)).sums)
+        for_sums(problem_sums(args.problems[0]))
         info = started["info"]
         log(f"tisph.studies.stability on {info['arch']} ({info['fp']}): {', '.join(args.problems)} x "
             f"{', '.join(args.methods)}")

@@ -22,7 +22,7 @@ energy are conserved exactly in semi-discrete form, as for `riemann`. Gradients:
 import taichi as ti
 
 from ..reconstruction import close_pair_factor, midpoint_states, ordered_midpoint_states, van_leer3
-from ..riemann_solvers import contact_velocity_inv, split_pressure_inv
+from ..riemann_solvers import contact_velocity_inv, split_pressure_inv, viscous_pressure_inv
 from .base import eta_term
 from .riemann import Riemann
 
@@ -72,7 +72,7 @@ class RiemannMUSCL(Riemann):
         coef = 2.0 * sj.m * p_star * (inv * zs * d2)  # 2 m_j p*/(rho_i rho_j)
         coef_b = 0.0
         if ti.static(self.splits_dissipation):  # the viscous part p*_b of p* alone (eq. 16), for pair_result
-            coef_b = 2.0 * sj.m * (-z_i * z_j * ti.min(phi, 0.0) * inv_z) * (inv * zs * d2)
+            coef_b = 2.0 * sj.m * viscous_pressure_inv(z_i, z_j, phi, inv_z) * (inv * zs * d2)
         return self.pair_result(si, sj, x_ij, r, inv_r, fw, coef, coef_b, w_i, u_star)
 
     @ti.func
