@@ -5,24 +5,25 @@ of its mirror image in different orders (rows of cells along axis 0, memory orde
 mirror-image particles get forces that differ in the last bit, and on an unstable interface (the implosion's
 contact, a Richtmyer-Meshkov problem) that seed grows by 1e9 by t = 0.6 at n = 161 (docs/symmetry.md).
 
-`sums = "exact"`: each pair term t of a quantity q is rounded to a whole number of units 2^-e_q (an odd
-rounding, t and -t give opposite integers: to nearest in f64, toward zero in f32; `_whole_units`) and summed
-in 64-bit integers. Integer addition is associative, so the sum, and everything computed from it, is the same for every order of the neighbours: the
-state of a mirror-symmetric problem stays bitwise symmetric, and runs are bitwise reproducible for any
-thread count or memory order. This is how molecular dynamics codes make GPU forces reproducible (AMBER's
-SPFP: Le Grand, Goetz & Walker 2013, Comput. Phys. Commun. 184, 374). Mirror-exact pair arithmetic also needs
-IEEE arithmetic without contraction (a*a + b*b may otherwise become fma(a, a, b*b), which is not symmetric in
-a and b): exact sums run with fast-math off (`fast_math_for`).
+`sums = "exact"`: each pair term t of a quantity q is rounded to a whole number of units 2^-e_q (an odd rounding,
+t and -t give opposite integers: to nearest in f64, toward zero in f32; `_whole_units`) and summed in 64-bit
+integers. Integer addition is associative, so the sum, and everything computed from it, is the same for every
+order of the neighbours: the state of a mirror-symmetric problem stays bitwise symmetric, and runs are bitwise
+reproducible for any thread count or memory order. This is how molecular dynamics codes make GPU forces
+reproducible (AMBER's SPFP: Le Grand, Goetz & Walker 2013, Comput. Phys. Commun. 184, 374). Mirror-exact pair
+arithmetic also needs IEEE arithmetic without contraction (a*a + b*b may otherwise become fma(a, a, b*b), which
+is not symmetric in a and b): exact sums run with fast-math off (`fast_math_for`).
 
-The unit of q is global, a power of two chosen so that the largest |term| of the pass is 2^48 units: up to
-2^12 terms of 2^50 units (the most a kept pass has) fit in an int64, and the sum resolves 2^-48 = 3.6e-15 of
-the largest term anywhere, the round-off of a float sum of about 30 terms. Each pass records its largest |term| per quantity (an integer max of the IEEE
-bit pattern: exact and order-independent); a pass whose largest term lies outside [2^40, 2^50] units (the
-first one, or after its largest term grew 4x or shrank 256x) is re-run with the unit fixed from its own largest
-term. The decision depends only on the state, so it is deterministic. A non-finite term makes the particle's sum NaN, so the
-failure check (core/failure.py) still sees it.
+The unit of q is global, a power of two chosen so that the largest |term| of the pass is 2^48 units: up to 2^12
+terms of 2^50 units (the most a kept pass has) fit in an int64, and the sum resolves 2^-48 = 3.6e-15 of the
+largest term anywhere, the round-off of a float sum of about 30 terms. Each pass records its largest |term| per
+quantity (an integer max of the IEEE bit pattern: exact and order-independent); a pass whose largest term lies
+outside [2^40, 2^50] units (the first one, or after its largest term grew 4x or shrank 256x) is re-run with the
+unit fixed from its own largest term. The decision depends only on the state, so it is deterministic. A non-
+finite term makes the particle's sum NaN, so the failure check (core/failure.py) still sees it.
 
-The modes are `tisph.config.SUMS`. `sums = "float"` (the default) compiles to the plain float accumulation: none of the above is in the code.
+The modes are `tisph.config.SUMS`. `sums = "float"` (the default) compiles to the plain float accumulation: none
+of the above is in the code.
 """
 import math
 
@@ -111,12 +112,12 @@ class PairSums:
     @ti.func
     def _whole_units(self, x):
         """x (scalar, vector or matrix, in units) rounded to whole units as int64, an odd rounding: -x gives the
-        opposite integer. f64: to nearest, ties to even, by adding 1.5 2^52 (the sum's ulp is 1 for |x| < 2^51)
-        and reading the bit pattern: IEEE arithmetic that vectorises, where a float -> int64 conversion is one
-        scalar instruction per lane without AVX-512 (implosion n = 321, riemann: density pass 40-49 -> 28 ms,
-        force pass 112-116 -> 99 ms; benchmarks/NOTES.md, ninth session). The accepted range (largest term <= 2^50 units) keeps every term of a pass that is kept inside 2^51; a
-        larger or non-finite term gives a wrong integer only in a pass that is re-run or reported NaN.
-        f32 (no 2^52 in its mantissa): truncation toward zero."""
+        opposite integer. f64: to nearest, ties to even, by adding 1.5 2^52 (the sum's ulp is 1 for |x| < 2^51) and
+        reading the bit pattern: IEEE arithmetic that vectorises, where a float -> int64 conversion is one scalar
+        instruction per lane without AVX-512 (implosion n = 321, riemann: density pass 40-49 -> 28 ms, force pass
+        112-116 -> 99 ms; benchmarks/NOTES.md, ninth session). The accepted range (largest term <= 2^50 units)
+        keeps every term of a pass that is kept inside 2^51; a larger or non-finite term gives a wrong integer
+        only in a pass that is re-run or reported NaN. f32 (no 2^52 in its mantissa): truncation toward zero."""
         if ti.static(self.f64):
             return ti.bit_cast(x + _ROUND, ti.i64) - ti.i64(_ROUND_BITS)
         else:
