@@ -96,3 +96,19 @@ def test_a_nan_term_makes_the_sum_nan(summer):
     # Then those rows read NaN (the failure check sees them) and the others stay finite
     assert np.isnan(s[2]) and np.isnan(s[3])
     assert np.all(np.isfinite(s[:2]))
+
+
+def test_f64_terms_round_to_the_nearest_unit_and_oddly(summer):
+    # Given rows whose largest term is 1.0 (so the unit is 2^-48: the largest term is 2^48 units) and 63 terms of
+    # 0.75 units, and the same rows negated
+    unit = 2.0 ** -48
+    terms = np.full((4, N_TERMS), 0.75 * unit)
+    terms[:, 0] = 1.0
+    terms[2:] *= -1.0
+    vec = np.stack([terms, -terms], axis=-1)
+    s, sv, _ = summer(True, terms, vec, np.tile(np.arange(N_TERMS), (4, 1)))
+    # Then each small term counts as one whole unit (rounding to nearest; truncation would drop all 63), and a
+    # negated term as minus one (an odd rounding: t and -t give opposite integers, so pair terms cancel exactly)
+    want = 1.0 + 63 * unit
+    assert np.array_equal(s, [want, want, -want, -want])
+    assert np.array_equal(sv[:, 0], s) and np.array_equal(sv[:, 1], -s)
