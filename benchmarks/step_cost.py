@@ -3,11 +3,15 @@
     python benchmarks/step_cost.py 315 riemann riemann-muscl     # implosion quarter box, n = 315 (~1e5)
     python benchmarks/step_cost.py 201 riemann@gaussian riemann@gaussian-tc   # method@kernel
     python benchmarks/step_cost.py --fast-math off 81 riemann+float riemann+exact  # method+sums (core/sums.py)
+    python benchmarks/step_cost.py --fast-math off --profile 321 riemann+exact   # and the time of each kernel
 
 fast-math is one setting per process (tisph's default unless --fast-math on|off): compare float sums with
 fast-math (the default elsewhere) against exact sums without it (the implosion's default) in two runs.
 
 After 3 warm-up steps, the minimum over 3 blocks of 5 steps, the methods alternating; the first is the base.
+--profile: Taichi's kernel profiler over those blocks, each method's kernels by total time (a pass's kernel
+is named after its Python function: force, density, run = the gradient pass, advance_evaluate = the fused
+step of small N; the profiler adds a synchronisation per launch, so its step times are a little longer).
 """
 import sys
 import time
@@ -31,11 +35,13 @@ def best_step_times(sims, blocks, steps=5):
 
 
 def main(argv):
-    fast_math = None
+    fast_math, profile = None, False
     if argv[:1] == ["--fast-math"]:
         fast_math, argv = {"on": True, "off": False}[argv[1]], argv[2:]
+    if argv[:1] == ["--profile"]:
+        profile, argv = True, argv[1:]
     n, methods = int(argv[0]), argv[1:] or ["riemann", "riemann-muscl"]
-    info = backend.init("cpu", "f64", fast_math=fast_math)
+    info = backend.init("cpu", "f64", fast_math=fast_math, kernel_profiler=profile)
     print(f"fast_math={info['fast_math']}")
     sc = load_scene(SCENES_DIR / "implosion.py")
     sims = {}
@@ -48,6 +54,13 @@ def main(argv):
     for s in sims.values():
         for _ in range(3):
             s.step(s.dt)
+    if profile:
+        import taichi as ti
+        for m in methods:  # one method at a time, so that each table holds its own kernels only
+            ti.profiler.clear_kernel_profiler_info()
+            best_step_times({m: sims[m]}, blocks=3)
+            print(f"--- {m}: kernels over 15 steps")
+            ti.profiler.print_kernel_profiler_info("count")
     best = best_step_times(sims, blocks=3)
     for m in methods:
         print(f"{m}: {best[m] * 1e3:.1f} ms/step, {sims[m].n / best[m]:.3g} particle-steps/s, "

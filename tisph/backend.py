@@ -104,7 +104,7 @@ def parse_fp(fp):
     return PRECISIONS[key]
 
 
-def init(arch="cpu", fp="f64", *, threads=None, debug=False, fast_math=None, quiet=False):
+def init(arch="cpu", fp="f64", *, threads=None, debug=False, fast_math=None, quiet=False, kernel_profiler=False):
     """Start (or restart) Taichi on `arch` ('cpu' | 'vulkan' | 'cuda') with default float `fp`.
 
     fast_math defaults to True except for f64 on CUDA (where it lowers sqrt precision; docs/design.md §2.4). On the
@@ -112,7 +112,8 @@ def init(arch="cpu", fp="f64", *, threads=None, debug=False, fast_math=None, qui
     multiply-adds, so results change at round-off level only, and tisph's NaN checks use bit patterns that
     fast-math cannot fold away. Returns a dict
     with the arch that ran and the precision, for meta.json. Raises BackendError if the arch is absent.
-    Taichi's own prints go to stderr (quiet: nowhere).
+    Taichi's own prints go to stderr (quiet: nowhere). kernel_profiler: Taichi's per-kernel timer (benchmarks
+    only: `benchmarks/step_cost.py --profile`).
     """
     from .errors import BackendError, ConfigError
     global _current
@@ -126,7 +127,7 @@ def init(arch="cpu", fp="f64", *, threads=None, debug=False, fast_math=None, qui
     _memoise_source_positions(ti)
     ti_arch = {"cpu": ti.cpu, "vulkan": ti.vulkan, "cuda": ti.cuda}[arch]
     kw = dict(arch=ti_arch, default_fp=ti.f64 if bits == 64 else ti.f32, default_ip=ti.i32,
-              enable_fallback=False, log_level=ti.ERROR, debug=debug,
+              enable_fallback=False, log_level=ti.ERROR, debug=debug, kernel_profiler=bool(kernel_profiler),
               fast_math=not (arch == "cuda" and bits == 64) if fast_math is None else fast_math)
     if arch == "cpu" and threads:
         kw["cpu_max_num_threads"] = threads
