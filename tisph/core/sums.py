@@ -19,8 +19,8 @@ terms of 2^50 units (the most a kept pass has) fit in an int64, and the sum reso
 largest term anywhere, the round-off of a float sum of about 30 terms. Each pass records its largest |term| per
 quantity (an integer max of the IEEE bit pattern: exact and order-independent); a pass whose largest term lies
 outside [2^40, 2^50] units (the first one, or after its largest term grew 4x or shrank 256x) is re-run with the
-unit fixed from its own largest term. The decision depends only on the state, so it is deterministic. A non-
-finite term makes the particle's sum NaN, so the failure check (core/failure.py) still sees it.
+unit fixed from its own largest term. The decision depends only on the state, so it is deterministic. A term
+that is not finite makes the particle's sum NaN, so the failure check (core/failure.py) still sees it.
 
 The modes are `tisph.config.SUMS`. `sums = "float"` (the default) compiles to the plain float accumulation: none
 of the above is in the code.
