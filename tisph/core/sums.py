@@ -54,7 +54,7 @@ class PairSums:
         self.index = {name: k for k, name in enumerate(self.names)}
         self.shapes = dict(shapes)
         self.bits = float_bits_int()
-        self.f64 = is_f64()
+        self.f64 = is_f64()  # the precision, asked once (the rounding, the exponent range, the top bits)
         fields = {}
         for name in self.names:
             fields[name] = self._type(name, ti.i64 if self.exact else float)
@@ -69,7 +69,7 @@ class PairSums:
             self.inv_unit = ti.field(float, shape=nq)  # 2^-e_q
             self.top = ti.field(self.bits, shape=nq)   # this pass's largest |term| of q (bit pattern)
             self._unit_np = np.ones(nq)
-            self._e_max = 1000 if is_f64() else 100    # 2^e stays a finite float
+            self._e_max = 1000 if self.f64 else 100    # 2^e stays a finite float
             self._set_units()
 
     @property
@@ -159,8 +159,8 @@ class PairSums:
         if not self.exact:
             return False
         # element reads: ~5 us each, against ~200 us for a to_numpy (a kernel launch with an array argument)
-        bits = np.array([self.top[k] for k in range(len(self.names))], np.int64 if is_f64() else np.int32)
-        top = bits.view(np.float64 if is_f64() else np.float32).astype(np.float64)
+        bits = np.array([self.top[k] for k in range(len(self.names))], np.int64 if self.f64 else np.int32)
+        top = bits.view(np.float64 if self.f64 else np.float32).astype(np.float64)
         again = False
         for k, m in enumerate(top):
             if not math.isfinite(m) or m == 0.0:
