@@ -1,4 +1,4 @@
-"""A time step in two kernel launches, for small N on the CPU (docs/performance.md §2c).
+"""A time step in two kernel launches (three in 2D and 3D), for small N on the CPU (docs/performance.md §2c).
 
 Each `@ti.kernel` call from Python costs 20-50 µs on this machine kind before any work is done (argument
 extraction, the launch context, the return values), and a step of `Simulation` makes about 14 of them. At
@@ -17,7 +17,12 @@ functions that the separate kernels also call, are composed into two kernels:
 in the same order as the separate kernels, so a fused step gives the same bits as an unfused one (test:
 tests/test_neighbours.py::test_fused_step_changes_no_bit). Between the kernels Python only decides what the
 separate path decides too: more ghosts than their capacity (grow and generate again, then evaluate).
-(Three launches before, with `advance` and `evaluate` apart: Sod 1000 riemann 0.80-0.87 s of stepping.)
+In 2D and 3D (`split`) `advance_evaluate` is two launches, `advance` then `evaluate`: LLVM took 3x as long to
+compile the whole of it as its two halves apart (implosion n = 31, riemann-muscl: 11.3 s against 2.5 + 2.8 s;
+riemann at the main job's n = 81: 9.8 -> 6.2 s for a Simulation's kernels, offline cache off), while the
+launch it saves is ~50 us of a 13-14 ms step there (n = 81 riemann to t = 0.1, alternating: 13.9 and 14.1 ms
+a step, within the noise). In 1D the whole kernel compiles in ~3 s and its one launch less is 10 % of a Sod
+step (1000 particles: 0.95 s of stepping against 1.03 s with the split), so 1D keeps it.
 What crosses into Python is kept small, since arguments and return values cost too (measured per call: a
 kernel with no argument 11 µs, each float argument ~2.5 µs, an i32 return ~6 µs, an f64 return ~14 µs, a
 vector argument of 8 floats ~45 µs, each `@ti.data_oriented` object passed as a `ti.template()` argument
@@ -40,7 +45,8 @@ class FusedStep:
     """The kernels over `reals` and `ghosts` (a new FusedStep when the ghosts are replaced)."""
 
     def __init__(self, *, reals, ghosts, integrator, grid, walls, passes, gradients, check, support, h_max, h_min,
-                 counts=None, saved=None):
+                 counts=None, saved=None, split=False):
+        """`split`: `advance_evaluate` as two launches (2D and 3D: the module docstring)."""
         support = float(support)  # the kernel's support in units of h (a compile-time number)
         self.ghosts = ghosts
         # wall crossings, gradient fallbacks: summed over the run (kept when the ghosts grow)
@@ -93,6 +99,17 @@ class FusedStep:
         @ti.kernel
         def evaluate(n: ti.i32):
             evaluate_loops(n, True)
+
+        if split:
+            @ti.kernel
+            def advance(dt: float, radius: float) -> ti.i32:
+                return advance_loops(dt, radius)
+
+            def advance_evaluate(dt, radius):  # noqa: F811 (the two-launch form of the kernel above)
+                n = advance(dt, radius)
+                if n <= ghosts.capacity:
+                    evaluate(n)
+                return n
 
         @ti.kernel
         def finish(dt: float, cfl: float) -> ti.i32:

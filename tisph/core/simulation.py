@@ -25,7 +25,7 @@ from .passes import Passes
 from .walls import MirrorWalls
 
 
-FUSE_STEPS = True  # small N on the CPU: a step in two launches (core/fused_step.py)
+FUSE_STEPS = True  # small N on the CPU: a step in two launches, three in 2D and 3D (core/fused_step.py)
 UNIFORM_H_PATH = True  # one h everywhere, for the whole run: hbar_ij = h_i in the pair passes (passes.py `hbar`)
 
 
@@ -90,7 +90,7 @@ class Simulation:
         self._crossings = 0  # particles reflected at a wall so far (walls.py, "Crossing")
         self.n_ghosts = 0
         self._grid_key = None  # (largest support, cell width) the grid was last set for
-        # small N on the CPU: a step in two launches (core/fused_step.py), the same bits
+        # small N on the CPU: a step in two or three launches (core/fused_step.py), the same bits
         self.fuse = FUSE_STEPS and self.serial
         self.fused = None  # built for the ghosts in use (_fused_for)
         self._prime()
@@ -135,7 +135,7 @@ class Simulation:
                                    walls=self.walls, passes=self.passes, gradients=self.gradients,
                                    check=self.check, support=self.kernel.support, h_max=self._h_max,
                                    h_min=self._h_min, counts=None if self.fused is None else self.fused.counts,
-                                   saved=None if self.fused is None else self.fused.saved)
+                                   saved=None if self.fused is None else self.fused.saved, split=self.dim > 1)
 
     def _evaluate(self):
         """Density + EOS, ghost state, [gradients,] force pass, for the current positions and predicted v, u."""
@@ -198,7 +198,7 @@ class Simulation:
         self._fused_finish(self.fused.finish(0.0, self.cfg.cfl))
 
     def _fused_step(self, dt):
-        """`step` in two launches (core/fused_step.py): the same loops in the same order."""
+        """`step` in two launches, three in 2D and 3D (core/fused_step.py): the same loops in the same order."""
         self._fused_advance_evaluate(dt)
         bad = self.fused.finish(dt, self.cfg.cfl)
         self.t += dt
