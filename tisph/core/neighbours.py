@@ -296,20 +296,22 @@ class CellGrid:
                acc: ti.template(), masked: ti.template(), pad: ti.template()):
         c = self.cell_coords(xi)
         if ti.static(self.variable_reach):
-            self._rows(c, self.reach_of[self.flat(c)], reals, ghosts, hook, si, acc, masked, pad)
+            self._rows(xi, c, self.reach_of[self.flat(c)], reals, ghosts, hook, si, acc, masked, pad)
         else:
-            self._rows(c, ti.static(self.reach), reals, ghosts, hook, si, acc, masked, pad)
+            self._rows(xi, c, ti.static(self.reach), reals, ghosts, hook, si, acc, masked, pad)
 
     @ti.func
-    def _rows(self, c, reach, reals: ti.template(), ghosts: ti.template(), hook: ti.template(),
+    def _rows(self, xi, c, reach, reals: ti.template(), ghosts: ti.template(), hook: ti.template(),
               si: ti.template(), acc: ti.template(), masked: ti.template(), pad: ti.template()):
         """The (2 reach + 1)^(dim-1) rows around cell c; row offsets kept as an odometer (the last axis
         fastest; no division per row). Each row's range of reals, then of ghosts, rounded up to `pad` (> 1)
-        but not past the set's end (start[ncells])."""
+        but not past the set's end (start[ncells]). With variable reach only the cells that can hold a
+        neighbour are searched (`_ball_range`)."""
         n = self.ncell[None]
         ncells = self._ncells() if ti.static(pad > 1) else 0
         x0 = ti.max(c[0] - reach, 0)
         x1 = ti.min(c[0] + reach, n[0] - 1)
+        u = (xi - self.lo[None]) * self.inv_width[None]  # xi in cell units (binning: cell = floor(u))
         rows = 1
         for _ in ti.static(range(self.dim - 1)):
             rows *= 2 * reach + 1
@@ -322,10 +324,13 @@ class CellGrid:
                 row[d] = c[d] + off[d]
                 if row[d] < 0 or row[d] >= n[d]:
                     inside = False
-            if inside:
+            a0, a1 = x0, x1
+            if ti.static(self.variable_reach):
+                a0, a1 = self._ball_range(u, row, reach, x0, x1, n)
+            if inside and a0 <= a1:
                 base = self.flat(row)
                 for src, start in ti.static(((reals, self.start), (ghosts, self.gstart))):
-                    s0, s1 = start[base + x0], start[base + x1 + 1]
+                    s0, s1 = start[base + a0], start[base + a1 + 1]
                     end = s1
                     if ti.static(pad > 1):
                         end = ti.min(s0 + ((s1 - s0 + pad - 1) & ~(pad - 1)), start[ncells])
@@ -346,6 +351,35 @@ class CellGrid:
                     if off[d] > reach:
                         off[d] = -reach
                         carry = True
+
+
+    @ti.func
+    def _ball_range(self, u, row, reach, x0, x1, n):
+        """The cells [a0, a1] of the row `row` (axis 0 spans it) that can hold a neighbour of the particle at u
+        (cell units), a0 > a1 if none: every pair a pass keeps has r < reach * width (update_reach's bound:
+        r < support (h_i + h_j)/2 <= width (k(c) + k(c'))/2 <= width reach(c)), so a cell whose points are all
+        at least that far from u holds none. The row's distance across the other axes is g^2 = sum of the
+        gaps from u to the row's cell (u inside it: 0), then along axis 0 the cells within the chord
+        sqrt(R^2 - g^2), R = reach + 0.01 (a margin well above the round-off of u in f32 and f64). The
+        outermost cells of every axis hold the particles clamped into them (cell_coords), so their outer side
+        counts as unbounded. In 3D this searches about half the (2 reach + 1)^3 cells (a ball instead of a
+        cube; 2D: a disc instead of a square). Integer bounds from the positions: the pairs and sums do not
+        change."""
+        r_big = ti.cast(reach, float) + 0.01
+        g2 = 0.0
+        for d in ti.static(range(1, self.dim)):
+            k = row[d]
+            below = ti.select(k > 0, ti.cast(k, float) - u[d], 0.0)          # u below the cell
+            above = ti.select(k < n[d] - 1, u[d] - ti.cast(k + 1, float), 0.0)  # u above it
+            gap = ti.max(0.0, ti.max(below, above))
+            g2 += gap * gap
+        a0, a1 = 1, 0
+        if g2 < r_big * r_big:
+            e = ti.sqrt(r_big * r_big - g2)
+            klo = ti.min(ti.max(ti.cast(ti.floor(u[0] - e), ti.i32), 0), n[0] - 1)
+            khi = ti.min(ti.max(ti.cast(ti.floor(u[0] + e), ti.i32), 0), n[0] - 1)
+            a0, a1 = ti.max(x0, klo), ti.min(x1, khi)
+        return a0, a1
 
 
 def lane_pad(grid, light):
