@@ -303,10 +303,9 @@ class CellGrid:
     @ti.func
     def _rows(self, xi, c, reach, reals: ti.template(), ghosts: ti.template(), hook: ti.template(),
               si: ti.template(), acc: ti.template(), masked: ti.template(), pad: ti.template()):
-        """The (2 reach + 1)^(dim-1) rows around cell c; row offsets kept as an odometer (the last axis
-        fastest; no division per row). Each row's range of reals, then of ghosts, rounded up to `pad` (> 1)
-        but not past the set's end (start[ncells]). With variable reach only the cells that can hold a
-        neighbour are searched (`_ball_range`)."""
+        """The (2 reach + 1)^(dim-1) rows around cell c (variable reach: their cells in `_ball_range`), row offsets
+        an odometer (the last axis fastest). Each row's range of reals, then of ghosts, rounded up to `pad`
+        (> 1) but not past the set's end (start[ncells])."""
         n = self.ncell[None]
         ncells = self._ncells() if ti.static(pad > 1) else 0
         x0 = ti.max(c[0] - reach, 0)
@@ -355,24 +354,17 @@ class CellGrid:
 
     @ti.func
     def _ball_range(self, u, row, reach, x0, x1, n):
-        """The cells [a0, a1] of the row `row` (axis 0 spans it) that can hold a neighbour of the particle at u
-        (cell units), a0 > a1 if none: every pair a pass keeps has r < reach * width (update_reach's bound:
-        r < support (h_i + h_j)/2 <= width (k(c) + k(c'))/2 <= width reach(c)), so a cell whose points are all
-        at least that far from u holds none. The row's distance across the other axes is g^2 = sum of the
-        gaps from u to the row's cell (u inside it: 0), then along axis 0 the cells within the chord
-        sqrt(R^2 - g^2), R = reach + 0.01 (a margin well above the round-off of u in f32 and f64). The
-        outermost cells of every axis hold the particles clamped into them (cell_coords), so their outer side
-        counts as unbounded. In 3D this searches about half the (2 reach + 1)^3 cells (a ball instead of a
-        cube; 2D: a disc instead of a square). Integer bounds from the positions: the pairs and sums do not
-        change."""
+        """The cells [a0, a1] of row `row` (a0 > a1: none) that can hold a neighbour of the particle at u (cell
+        units): a kept pair has r < reach * width (update_reach), so the row's gap g across the other axes, then
+        the chord sqrt(R^2 - g^2) along axis 0, R = reach + 0.01 (above round-off); the outermost cells hold
+        clamped particles: unbounded outward. The same pairs (docs/performance.md §2a, "A ball ...")."""
         r_big = ti.cast(reach, float) + 0.01
         g2 = 0.0
         for d in ti.static(range(1, self.dim)):
             k = row[d]
             below = ti.select(k > 0, ti.cast(k, float) - u[d], 0.0)          # u below the cell
             above = ti.select(k < n[d] - 1, u[d] - ti.cast(k + 1, float), 0.0)  # u above it
-            gap = ti.max(0.0, ti.max(below, above))
-            g2 += gap * gap
+            g2 += ti.max(0.0, ti.max(below, above)) ** 2
         a0, a1 = 1, 0
         if g2 < r_big * r_big:
             e = ti.sqrt(r_big * r_big - g2)
@@ -386,15 +378,11 @@ def lane_pad(grid, light):
     """The multiple that for_each_candidate rounds each row's candidate range up to (1: none), for the pair loops
     over `grid`. On the CPU the vectorised pair loop takes a vector of candidates an iteration (f32: 16 in the
     light loops, 8 lanes interleaved twice, and 8 in the force loop; f64: 8 and 4) and runs a row's remainder
-    one by one (f64: two at a time), so short rows are much remainder. Padding lanes placed far away are
-    cheaper where rows are short (benchmarks/NOTES.md, eighth session):
-    - f32 (rows of ~18 candidates against 16 lanes): implosion n = 315, density 29.1 -> 16.1 ms, force 35.3 ->
-      29.9 ms;
-    - f64 with variable reach (adaptive h: cells sized for the smallest h, rows of a few candidates): implosion
-      n = 101 at t = 0.05, a step 18.5-18.9 -> 15.8-16.4 ms;
-    - but f64 with one reach (rows of ~18 against 4 lanes and a 2-wide remainder) got slower (implosion
-      n = 101 12.5-13.6 -> 14.4-15.2 ms a step), so it is not padded (the same code as before, bit for bit).
-    Never on a GPU, where each thread runs its candidates serially and padding would only add work."""
+    one by one, so short rows are much remainder, and padding lanes placed far away are cheaper (f32:
+    implosion n = 315, density 29.1 -> 16.1 ms, force 35.3 -> 29.9 ms; f64 with variable reach, whose small
+    cells give rows of a few candidates: a step 18.5-18.9 -> 15.8-16.4 ms at n = 101). f64 with one reach (rows
+    of ~18 against 4 lanes) got slower padded (12.5-13.6 -> 14.4-15.2 ms), so it is not (benchmarks/NOTES.md,
+    eighth session). Never on a GPU, where each thread runs its candidates serially."""
     from ..backend import current, is_f64
     cur = current()
     if cur is None or cur["arch"] != "cpu" or (is_f64() and not grid.variable_reach):
