@@ -351,7 +351,6 @@ class CellGrid:
                         off[d] = -reach
                         carry = True
 
-
     @ti.func
     def _ball_range(self, u, row, reach, x0, x1, n):
         """The cells [a0, a1] of row `row` (a0 > a1: none) that can hold a neighbour of the particle at u (cell
