@@ -86,29 +86,29 @@ class FusedStep:
             passes.force_loops(reals, ghosts)
 
         @ti.kernel
-        def advance_evaluate(dt: float, radius: float) -> ti.i32:
-            # advance, then evaluate in the same launch; with more ghosts than their capacity the evaluation
-            # sees only the first `capacity` of them and is thrown away (Python grows the ghosts and calls
-            # `evaluate`); its fallbacks are not counted. The loops stay at the kernel's top level (a loop
-            # inside an `if` would not run in parallel).
-            n = advance_loops(dt, radius)
-            fits = n <= ghosts.capacity
-            evaluate_loops(ti.min(n, ghosts.capacity), fits)
-            return n
-
-        @ti.kernel
         def evaluate(n: ti.i32):
             evaluate_loops(n, True)
 
-        if split:
+        if split:  # two launches: the module docstring
             @ti.kernel
             def advance(dt: float, radius: float) -> ti.i32:
                 return advance_loops(dt, radius)
 
-            def advance_evaluate(dt, radius):  # noqa: F811 (the two-launch form of the kernel above)
+            def advance_evaluate(dt, radius):
                 n = advance(dt, radius)
                 if n <= ghosts.capacity:
                     evaluate(n)
+                return n
+        else:
+            @ti.kernel
+            def advance_evaluate(dt: float, radius: float) -> ti.i32:
+                # advance, then evaluate in the same launch; with more ghosts than their capacity the evaluation
+                # sees only the first `capacity` of them and is thrown away (Python grows the ghosts and calls
+                # `evaluate`); its fallbacks are not counted. The loops stay at the kernel's top level (a loop
+                # inside an `if` would not run in parallel).
+                n = advance_loops(dt, radius)
+                fits = n <= ghosts.capacity
+                evaluate_loops(ti.min(n, ghosts.capacity), fits)
                 return n
 
         @ti.kernel
