@@ -25,8 +25,11 @@ from .sums import PairSums
 
 @ti.data_oriented
 class GradientPass:
-    def __init__(self, *, dim, kernel, grid, exact_sums=False, serial=False, uniform_h=False):
+    def __init__(self, *, dim, kernel, grid, exact_sums=False, serial=False, uniform_h=False,
+                 skip_beyond_support=False):
         self.dim, self.kernel, self.grid = dim, kernel, grid
+        # True: test the support before the twelve sums (the method's heavy_pair, core/passes.py); False: branch-free
+        self.skip = bool(skip_beyond_support)
         self.uniform_h = bool(uniform_h)  # one h for every particle and the whole run (passes.pair_h)
         self.serial = bool(serial)  # a very small pair count on the CPU: serial (core/loops.py)
         self.pad = lane_pad(grid, light=True)  # candidate rows padded to the vector width (core/neighbours.py)
@@ -38,12 +41,15 @@ class GradientPass:
 
     @ti.func
     def _hook(self, si: ti.template(), src: ti.template(), j, valid, acc: ti.template()):
-        # twelve sums a pair: skip the candidates beyond the support first (docs/performance.md §2), the padding
-        # lanes of the row (valid False, core/neighbours.lane_pad) too
+        # the padding lanes of the row (valid False, core/neighbours.lane_pad) and the candidates beyond the
+        # support add exact zeros (fw = 0); `skip`: they are tested out first (docs/performance.md §2)
         x_ij = si.x - self.grid.candidate_x(si.x, src, j, valid)
         r2 = x_ij.dot(x_ij)
         hbar = pair_h(si, src, j, self.uniform_h)
-        if may_interact(self.kernel, r2, hbar):
+        if ti.static(self.skip):
+            if may_interact(self.kernel, r2, hbar):
+                self._terms(si, src, j, x_ij, r2, hbar, acc)
+        else:
             self._terms(si, src, j, x_ij, r2, hbar, acc)
 
     @ti.func

@@ -8,7 +8,8 @@ serial, so the order inside a cell is the previous memory order and runs are bit
 PrefixSumExecutor does not run on ti.cpu (docs/design.md §2.1); the serial scan over cells costs ~1 % of a step.
 
 A pair loop calls `for_each_neighbour(xi, reals, ghosts, hook, si, acc)`: for each cell row along axis 0
-((2 reach + 1)^(dim-1) rows, each a contiguous index range of 2 reach + 1 cells) it calls `hook(si, src, j, acc)` for every candidate j of
+((2 reach + 1)^(dim-1) rows, each a contiguous index range of the at most 2 reach + 1 cells that the ball of
+radius reach cells around the particle touches) it calls `hook(si, src, j, acc)` for every candidate j of
 both sets; `hook` does the distance test (branch-free) and accumulates into `acc`. The pair passes call
 `for_each_candidate`, the same loop whose rows may be padded to the CPU's vector width (`lane_pad`: f32, and
 f64 with adaptive h; the hook gets a `valid` flag and takes the position from `candidate_x`).
@@ -303,7 +304,7 @@ class CellGrid:
     @ti.func
     def _rows(self, xi, c, reach, reals: ti.template(), ghosts: ti.template(), hook: ti.template(),
               si: ti.template(), acc: ti.template(), masked: ti.template(), pad: ti.template()):
-        """The (2 reach + 1)^(dim-1) rows around cell c (variable reach: their cells in `_ball_range`), row offsets
+        """The (2 reach + 1)^(dim-1) rows around cell c (their cells within the ball: `_ball_range`), row offsets
         an odometer (the last axis fastest). Each row's range of reals, then of ghosts, rounded up to `pad`
         (> 1) but not past the set's end (start[ncells])."""
         n = self.ncell[None]
@@ -323,9 +324,7 @@ class CellGrid:
                 row[d] = c[d] + off[d]
                 if row[d] < 0 or row[d] >= n[d]:
                     inside = False
-            a0, a1 = x0, x1
-            if ti.static(self.variable_reach):
-                a0, a1 = self._ball_range(u, row, reach, x0, x1, n)
+            a0, a1 = self._ball_range(u, row, reach, x0, x1, n)
             if inside and a0 <= a1:
                 base = self.flat(row)
                 for src, start in ti.static(((reals, self.start), (ghosts, self.gstart))):
@@ -354,9 +353,9 @@ class CellGrid:
     @ti.func
     def _ball_range(self, u, row, reach, x0, x1, n):
         """The cells [a0, a1] of row `row` (a0 > a1: none) that can hold a neighbour of the particle at u (cell
-        units): a kept pair has r < reach * width (update_reach), so the row's gap g across the other axes, then
-        the chord sqrt(R^2 - g^2) along axis 0, R = reach + 0.01 (above round-off); the outermost cells hold
-        clamped particles: unbounded outward. The same pairs (docs/performance.md §2a, "A ball ...")."""
+        units): a kept pair has r < reach * width (set_support; update_reach), so the row's gap g across the other
+        axes, then the chord sqrt(R^2 - g^2) along axis 0, R = reach + 0.01 (above round-off); the outermost cells
+        hold clamped particles: unbounded outward. The same pairs (docs/performance.md §2a, "A ball ...")."""
         r_big = ti.cast(reach, float) + 0.01
         g2 = 0.0
         for d in ti.static(range(1, self.dim)):

@@ -78,7 +78,8 @@ class Simulation:
                              uniform_h=self.uniform_h, density=cfg.density, conduction=cfg.conduction,
                              conduction_speed=cfg.conduction_speed)
         self.gradients = (GradientPass(dim=cfg.dim, kernel=self.kernel, grid=self.grid, exact_sums=self.exact_sums,
-                                       serial=pair_serial(self.n, cfg.dim), uniform_h=self.uniform_h)
+                                       serial=pair_serial(self.n, cfg.dim), uniform_h=self.uniform_h,
+                                       skip_beyond_support=self.method.heavy_pair)
                           if self.method.needs_gradients else None)
         self._fallbacks = 0  # particles that used the plain SPH gradient (core/gradients.py), summed
         self.integrator = Leapfrog(serial=self.serial)

@@ -32,7 +32,7 @@ class RiemannMUSCL(Riemann):
     name = "riemann-muscl"
     needs_gradients = True
     reconstruct_impedance = True
-    heavy_pair = True  # the reconstruction costs more than the support test it saves (docs/performance.md §2)
+    heavy_pair = False  # branch-free: faster here since the ball of cells (docs/performance.md §2, twelfth session)
     splits_dissipation = False  # True: pair_result also gets the coefficient of p*_b alone
 
     def pair_fields(self):
