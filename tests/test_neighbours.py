@@ -198,16 +198,18 @@ def test_fused_step_changes_no_bit(cpu64, monkeypatch, dim, h_mode, method, sums
 def padded_and_unpadded_states(h_mode, steps=3):
     """(CPU, exact sums; called in a subprocess after backend.init) the states of a walled random 2D
     riemann-muscl run (density, gradient and force passes) after `steps` steps with the candidate rows padded
-    to the vector width (core/neighbours.lane_pad: f32 16 / 8; f64 with adaptive h 8 / 4) and without."""
+    to the vector width (core/tuning.lane_pad: f32 16 / 8; f64 with adaptive h 8 / 4; taken with AVX-512, forced
+    here with tuning.WIDE on any CPU) and without."""
     import dataclasses
     from tisph.backend import is_f64
-    from tisph.core import gradients, passes
-    from tisph.core.neighbours import lane_pad
+    from tisph.core import gradients, passes, tuning
+    from tisph.core.tuning import lane_pad
     from tisph.core.simulation import Simulation
     from support import random_box_state
     want = (8, 4, 8) if is_f64() else (16, 8, 16)
-    out = {}
+    out, wide = {}, tuning.WIDE
     try:
+        tuning.WIDE = True
         for pad in (True, False):
             passes.lane_pad = gradients.lane_pad = lane_pad if pad else (lambda grid, light: 1)
             cfg, state = random_box_state(2, 16, seed=7, walls=True, h_spread=0.2, method="riemann-muscl")
@@ -218,6 +220,7 @@ def padded_and_unpadded_states(h_mode, steps=3):
             out[pad] = sim.state()
     finally:
         passes.lane_pad = gradients.lane_pad = lane_pad
+        tuning.WIDE = wide
     return out
 
 

@@ -187,7 +187,7 @@ def test_gresho_error_falls_faster_than_riemanns(cpu64):
 def skip_and_full_states(steps=4):
     """riemann-muscl on a walled random 2D state with exact sums, stepped `steps` times with its force hook
     evaluated for every candidate of the neighbour cells (heavy_pair False) and with the candidates beyond
-    the support skipped first (True; methods/base.py `heavy_pair`, core/passes.py): {skip: state}. Call it in
+    the support skipped first (True; methods/base.py `heavy_pair`, core/tuning.py): {skip: state}. Call it in
     a runtime with IEEE arithmetic (fast-math off), as exact sums run: with fast-math the two compiled
     variants of the pass may contract or reassociate differently (measured 2e-16 apart in v)."""
     import dataclasses

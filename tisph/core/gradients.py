@@ -18,7 +18,7 @@ Gather only (docs/design.md rule 8): no atomics on floats, bitwise deterministic
 """
 import taichi as ti
 
-from .neighbours import lane_pad
+from .tuning import lane_pad
 from .passes import may_interact, pair_h
 from .sums import PairSums
 
@@ -32,7 +32,7 @@ class GradientPass:
         self.skip = bool(skip_beyond_support)
         self.uniform_h = bool(uniform_h)  # one h for every particle and the whole run (passes.pair_h)
         self.serial = bool(serial)  # a very small pair count on the CPU: serial (core/loops.py)
-        self.pad = lane_pad(grid, light=True)  # candidate rows padded to the vector width (core/neighbours.py)
+        self.pad = lane_pad(grid, light=True)  # candidate rows padded to the vector width (core/tuning.py)
         vec = ti.types.vector(dim, float)
         self.view = ti.types.struct(x=vec, v=vec, rho=float, p=float, h=float)
         # M is symmetric: its upper triangle, (a, b) with a <= b, summed (3 of 4 sums in 2D, 6 of 9 in 3D)
@@ -41,7 +41,7 @@ class GradientPass:
 
     @ti.func
     def _hook(self, si: ti.template(), src: ti.template(), j, valid, acc: ti.template()):
-        # the padding lanes of the row (valid False, core/neighbours.lane_pad) and the candidates beyond the
+        # the padding lanes of the row (valid False, core/tuning.lane_pad) and the candidates beyond the
         # support add exact zeros (fw = 0); `skip`: they are tested out first (docs/performance.md §2)
         x_ij = si.x - self.grid.candidate_x(si.x, src, j, valid)
         r2 = x_ij.dot(x_ij)

@@ -11,8 +11,8 @@ A pair loop calls `for_each_neighbour(xi, reals, ghosts, hook, si, acc)`: for ea
 ((2 reach + 1)^(dim-1) rows, each a contiguous index range of the at most 2 reach + 1 cells that the ball of
 radius reach cells around the particle touches) it calls `hook(si, src, j, acc)` for every candidate j of
 both sets; `hook` does the distance test (branch-free) and accumulates into `acc`. The pair passes call
-`for_each_candidate`, the same loop whose rows may be padded to the CPU's vector width (`lane_pad`: f32, and
-f64 with adaptive h; the hook gets a `valid` flag and takes the position from `candidate_x`).
+`for_each_candidate`, the same loop whose rows may be padded to the CPU's vector width (core/tuning.lane_pad:
+on AVX-512, f32 and f64 with adaptive h; the hook gets a `valid` flag and takes the position from `candidate_x`).
 
 Adaptive h (`variable_reach`, every dimension): the cells are sized for the smallest support and every cell has its
 own reach, an exact bound from the supports of the particles around it (`update_reach`, docs/performance.md
@@ -370,23 +370,6 @@ class CellGrid:
             khi = ti.min(ti.max(ti.cast(ti.floor(u[0] + e), ti.i32), 0), n[0] - 1)
             a0, a1 = ti.max(x0, klo), ti.min(x1, khi)
         return a0, a1
-
-
-def lane_pad(grid, light):
-    """The multiple that for_each_candidate rounds each row's candidate range up to (1: none), for the pair loops
-    over `grid`. On the CPU the vectorised pair loop takes a vector of candidates an iteration (f32: 16 in the
-    light loops, 8 lanes interleaved twice, and 8 in the force loop; f64: 8 and 4) and runs a row's remainder
-    one by one, so short rows are much remainder, and padding lanes placed far away are cheaper (f32:
-    implosion n = 315, density 29.1 -> 16.1 ms, force 35.3 -> 29.9 ms; f64 with variable reach, whose small
-    cells give rows of a few candidates: a step 18.5-18.9 -> 15.8-16.4 ms at n = 101). f64 with one reach (rows
-    of ~18 against 4 lanes) got slower padded (12.5-13.6 -> 14.4-15.2 ms), so it is not (benchmarks/NOTES.md,
-    eighth session). Never on a GPU, where each thread runs its candidates serially."""
-    from ..backend import current, is_f64
-    cur = current()
-    if cur is None or cur["arch"] != "cpu" or (is_f64() and not grid.variable_reach):
-        return 1
-    lanes = 4 if is_f64() else 8  # AVX2: 256-bit vectors
-    return 2 * lanes if light else lanes
 
 
 def max_cells_for(box, radius, factor=1.0, reach=None):

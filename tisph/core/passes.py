@@ -10,7 +10,7 @@ import taichi as ti
 from ..backend import float_bits_int
 from ..physics import density as density_estimate
 from ..physics.conduction import conduction_du
-from .neighbours import lane_pad
+from .tuning import lane_pad, skip_beyond_support
 from .sums import PairSums
 
 
@@ -53,6 +53,8 @@ class Passes:
         self.bits = float_bits_int()
         # candidate rows padded to the vector width on the CPU, the padding lanes placed far away (neighbours.py)
         self.pad, self.force_pad = lane_pad(grid, light=True), lane_pad(grid, light=False)
+        # a costly hook: test the support first, where that is faster (core/tuning.py)
+        self.skip = skip_beyond_support(method)
         # the neighbour sums (core/sums.py: float, or order-independent fixed point for exact_sums)
         self.rho_sum = PairSums(exact_sums, dict(rho=()))
         self.force_sum = PairSums(exact_sums, dict(a=(dim,), du=()), extra=dict(vsig=self.bits))
@@ -131,7 +133,7 @@ class Passes:
     @ti.func
     def _force_hook(self, si: ti.template(), src: ti.template(), j, valid, acc: ti.template()):
         xj = self.grid.candidate_x(si.x, src, j, valid)
-        if ti.static(self.method.heavy_pair):
+        if ti.static(self.skip):
             # a costly hook (a second-order method): skip the candidates beyond the support before loading the
             # pair's fields (about half of them, docs/performance.md §2)
             d = si.x - xj

@@ -79,7 +79,7 @@ class Simulation:
                              conduction_speed=cfg.conduction_speed)
         self.gradients = (GradientPass(dim=cfg.dim, kernel=self.kernel, grid=self.grid, exact_sums=self.exact_sums,
                                        serial=pair_serial(self.n, cfg.dim), uniform_h=self.uniform_h,
-                                       skip_beyond_support=self.method.heavy_pair)
+                                       skip_beyond_support=self.passes.skip)
                           if self.method.needs_gradients else None)
         self._fallbacks = 0  # particles that used the plain SPH gradient (core/gradients.py), summed
         self.integrator = Leapfrog(serial=self.serial)

@@ -37,7 +37,8 @@ class Method:
     name = "base"
     conserves_energy = True  # total energy rate is zero in semi-discrete form
     needs_gradients = False  # True: the gradient pass (core/gradients.py) runs before the force pass
-    heavy_pair = False       # True: the force and gradient passes test the support before the hook (core/passes.py)
+    heavy_pair = False       # True: the force and gradient passes test the support before the hook; None: a
+                             # costly hook, tested first where that is faster (core/tuning.py)
     fixed_impedance = None   # a name from config.IMPEDANCES that this method always uses (None: the config's)
 
     def __init__(self, *, dim, eos, alpha=1.0, beta=1.0, impedance="acoustic"):

@@ -32,7 +32,7 @@ class RiemannMUSCL(Riemann):
     name = "riemann-muscl"
     needs_gradients = True
     reconstruct_impedance = True
-    heavy_pair = False  # branch-free: faster here since the ball of cells (docs/performance.md §2, twelfth session)
+    heavy_pair = None  # a costly hook: the support tested first where that is faster (core/tuning.py)
     splits_dissipation = False  # True: pair_result also gets the coefficient of p*_b alone
 
     def pair_fields(self):
