@@ -114,8 +114,9 @@ def test_live_window_under_xvfb(xvfb, tmp_path):
         seen.update(_top_level_names(xvfb) or [])
         time.sleep(0.05)
     out, err = proc.communicate()
-    # Then the run completes and its outputs exist
-    assert proc.returncode == 0, err
+    # Then the run completes and its outputs exist (the message keeps stdout too: one parallel cold-cache run
+    # here, 2026-12-22, saw exit status 1 with nothing after the run's first line on stderr; not reproduced)
+    assert proc.returncode == 0, f"exit {proc.returncode}\nstderr:\n{err}\nstdout:\n{out}"
     assert (tmp_path / "out" / "riemann" / "snapshot_0000.npz").is_file()
     # and a window named "tisph" was open on the display (where libX11 can be loaded to ask)
     if _top_level_names(xvfb) is not None:
