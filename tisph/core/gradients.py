@@ -28,7 +28,7 @@ class GradientPass:
     def __init__(self, *, dim, kernel, grid, exact_sums=False, serial=False, uniform_h=False,
                  skip_beyond_support=False):
         self.dim, self.kernel, self.grid = dim, kernel, grid
-        # True: test the support before the twelve sums (the method's heavy_pair, core/passes.py); False: branch-free
+        # True: test the support before the twelve sums (core/tuning.skip_beyond_support); False: branch-free
         self.skip = bool(skip_beyond_support)
         self.uniform_h = bool(uniform_h)  # one h for every particle and the whole run (passes.pair_h)
         self.serial = bool(serial)  # a very small pair count on the CPU: serial (core/loops.py)

@@ -54,7 +54,12 @@ def lane_pad(grid, light):
 
 def skip_beyond_support(method):
     """Whether the force and gradient passes test the support before `method`'s pair hook: the method's
-    `heavy_pair` if it is True or False, and for None (a costly hook) where that was measured faster: with
-    AVX-512 (module docstring)."""
+    `heavy_pair` if it is True or False, and for None (a costly hook) where that was measured faster or not
+    measured otherwise: a CPU with AVX-512 (module docstring), a GPU (each thread skips the loads of the
+    candidates it does not keep, as before this module)."""
+    from ..backend import current
     heavy = method.heavy_pair
-    return wide_vectors() if heavy is None else bool(heavy)
+    if heavy is not None:
+        return bool(heavy)
+    cur = current()
+    return cur is None or cur["arch"] != "cpu" or wide_vectors()
