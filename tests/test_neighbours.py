@@ -198,36 +198,33 @@ def test_fused_step_changes_no_bit(cpu64, monkeypatch, dim, h_mode, method, sums
 def padded_and_unpadded_states(h_mode, steps=3):
     """(CPU, exact sums; called in a subprocess after backend.init) the states of a walled random 2D
     riemann-muscl run (density, gradient and force passes) after `steps` steps with the candidate rows padded
-    to the vector width (core/tuning.lane_pad: f32 16 / 8; f64 with adaptive h 8 / 4; taken with AVX-512, forced
-    here with tuning.WIDE on any CPU) and without."""
+    (core/tuning.lane_pad, forced here with tuning.PADS to 8 / 16 / 16 lanes: multiples of every vector width
+    and interleave a CPU's pair loop uses, AVX-512 and AVX2 alike) and without."""
     import dataclasses
-    from tisph.backend import is_f64
-    from tisph.core import gradients, passes, tuning
-    from tisph.core.tuning import lane_pad
+    from tisph.core import tuning
     from tisph.core.simulation import Simulation
     from support import random_box_state
-    want = (8, 4, 8) if is_f64() else (16, 8, 16)
-    out, wide = {}, tuning.WIDE
+    pads = dict(density=8, gradient=16, force=16)
+    out, saved = {}, tuning.PADS
     try:
-        tuning.WIDE = True
         for pad in (True, False):
-            passes.lane_pad = gradients.lane_pad = lane_pad if pad else (lambda grid, light: 1)
+            tuning.PADS = pads if pad else dict(density=1, gradient=1, force=1)
             cfg, state = random_box_state(2, 16, seed=7, walls=True, h_spread=0.2, method="riemann-muscl")
             sim = Simulation(dataclasses.replace(cfg, sums="exact", h_mode=h_mode), state)
-            assert (sim.passes.pad, sim.passes.force_pad, sim.gradients.pad) == (want if pad else (1, 1, 1))
+            want = (8, 16, 16) if pad else (1, 1, 1)
+            assert (sim.passes.pad, sim.gradients.pad, sim.passes.force_pad) == want
             for _ in range(steps):
                 sim.step(sim.dt)
             out[pad] = sim.state()
     finally:
-        passes.lane_pad = gradients.lane_pad = lane_pad
-        tuning.WIDE = wide
+        tuning.PADS = saved
     return out
 
 
-@pytest.mark.parametrize("fp,h_mode", [("f32", "constant"), ("f64", "adaptive")])
+@pytest.mark.parametrize("fp,h_mode", [("f32", "constant"), ("f64", "adaptive"), ("f64", "constant")])
 def test_padding_lanes_change_no_bit(fp, h_mode):
-    # Given a walled random 2D state with riemann-muscl and exact sums on the CPU, in f32 with constant h or in
-    # f64 with adaptive h (where the pair loops pad each candidate row to the vector width with lanes placed
+    # Given a walled random 2D state with riemann-muscl and exact sums on the CPU, in f32 or f64 with constant h
+    # or in f64 with adaptive h (where the pair loops pad each candidate row to the vector width with lanes placed
     # 1000 box lengths away), stepped 3 times with and without the padding, in a process with IEEE arithmetic
     # (the exact sums' setting),
     import subprocess

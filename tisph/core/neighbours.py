@@ -23,6 +23,8 @@ import math
 import numpy as np
 import taichi as ti
 
+from . import tuning
+
 
 @ti.data_oriented
 class CellGrid:
@@ -330,8 +332,10 @@ class CellGrid:
                 for src, start in ti.static(((reals, self.start), (ghosts, self.gstart))):
                     s0, s1 = start[base + a0], start[base + a1 + 1]
                     end = s1
-                    if ti.static(pad > 1):
-                        end = ti.min(s0 + ((s1 - s0 + pad - 1) & ~(pad - 1)), start[ncells])
+                    if ti.static(pad > 1):  # a remainder padded to a whole vector block, unless it is short
+                        rem = (s1 - s0) & (pad - 1)
+                        if rem >= ti.static(tuning.min_padded_remainder(pad)):
+                            end = ti.min(s1 + pad - rem, start[ncells])
                     for j in range(s0, end):
                         if ti.static(not masked):
                             hook(si, src, j, acc)

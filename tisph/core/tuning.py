@@ -2,19 +2,25 @@
 
 Two compile-time choices of the pair loops give the same results bit for bit (exact sums; tests/
 test_neighbours.py, tests/test_second_order.py) but cost differently from one CPU to another:
-- `lane_pad`: round each candidate row up to a multiple of the vector width, the extra lanes placed far away;
+- `lane_pad` (with `min_padded_remainder`): round a candidate row up to a multiple of the loop's vector block,
+  the extra lanes placed far away, so that LLVM's vector loop takes the whole row instead of leaving a
+  remainder to its scalar loop;
 - `skip_beyond_support`: a costly pair hook (riemann-muscl's reconstruction) tests the support first, instead
   of a branch-free loop that evaluates every candidate and lets the kernel's zero mask it.
-Both were tuned on an Intel Xeon with AVX-512 (2026-12-15/21), where padding and the skip were faster; on an
-AMD EPYC with AVX2 only (2026-12-22) both are slower (benchmarks/NOTES.md, eleventh session): f32 implosion
-n = 201, classic, force pass 97 -> 51 ms and density 16 -> 10 ms without padding; f64 adaptive h, n = 101,
-force 46 -> 30 ms; riemann-muscl n = 201 with exact sums, 2.6x -> 1.9x riemann's step branch-free (with the
-ball of cells, core/neighbours.py). So the CPU's vector unit picks them: AVX-512 takes the Xeon's choices,
-any other CPU the EPYC's. `WIDE` overrides the detection (tests run both paths on any machine).
+Both were tuned on an Intel Xeon with AVX-512 (2026-12-15/21), where padding and the skip were faster. On an
+AMD EPYC with AVX2 only, the skip is slower (riemann-muscl n = 201 with exact sums, 2.6x -> 1.9x riemann's step
+branch-free, 2026-12-22), and padding to the Xeon's widths was slower too (f32 implosion n = 201, classic, force
+pass 97 -> 51 ms without it), but padding to the block LLVM actually uses there (16 candidates: 4 lanes, 4
+interleaved, read from the optimized IR) is faster in every scene measured (2026-12-23: implosion riemann f64
+exact sums a step -20 %, adaptive h -27 %, Sedov 2D -30 %, 3D -22 %, 1D shock tube -30 %; benchmarks/NOTES.md,
+twelfth session). So the CPU's vector unit picks them: AVX-512 takes the Xeon's choices, any other CPU the
+EPYC's. `WIDE` overrides the detection (tests run both paths on any machine).
 """
 import functools
 
 WIDE = None  # True / False: take the AVX-512 / the other choices whatever the CPU (tests); None: detect
+PADS = None  # {loop: multiple} overrides lane_pad for those loops (experiments, tests); None: the tuned choice
+MIN_REMAINDER = None  # overrides min_padded_remainder (experiments, tests); None: the tuned choice
 
 
 @functools.lru_cache(maxsize=1)
@@ -34,22 +40,44 @@ def wide_vectors():
     return _has_avx512() if WIDE is None else bool(WIDE)
 
 
-def lane_pad(grid, light):
-    """The multiple that for_each_candidate rounds each row's candidate range up to (1: none), for the pair loops
-    over `grid`. On the CPU the vectorised pair loop takes a vector of candidates an iteration (f32: 16 in the
-    light loops, 8 lanes interleaved twice, and 8 in the force loop; f64: 8 and 4) and runs a row's remainder
-    one by one, so short rows are much remainder, and padding lanes placed far away were cheaper on the AVX-512
-    Xeon (f32: implosion n = 315, density 29.1 -> 16.1 ms, force 35.3 -> 29.9 ms; f64 with variable reach,
-    whose small cells give rows of a few candidates: a step 18.5-18.9 -> 15.8-16.4 ms at n = 101). f64 with one
-    reach (rows of ~18 against 4 lanes) got slower padded there (12.5-13.6 -> 14.4-15.2 ms), so it is not
-    (benchmarks/NOTES.md, eighth session). On an AVX2 CPU padding is slower everywhere (module docstring).
-    Never on a GPU, where each thread runs its candidates serially."""
+def lane_pad(grid, loop):
+    """The multiple that for_each_candidate rounds each row's candidate range up to (1: none), for the pair loop
+    `loop` ("density", "gradient" or "force") over `grid`. LLVM vectorises a pair loop with a vector of VF
+    candidates, interleaved UF times, and runs a row's remainder (len mod VF x UF) one candidate at a time, so a
+    row shorter than VF x UF is all scalar. Padding lanes placed far away (candidate_x) contribute exactly 0 and
+    remove that remainder: worth it where the scalar remainder costs more than the extra vector lanes.
+    - AVX-512 (the Xeon, 2026-12-15/21): f32 16 (density, gradient) / 8 (force); f64 with variable reach 8 / 4
+      (a step 18.5-18.9 -> 15.8-16.4 ms at n = 101); f64 with one reach none (padded was 12.5-13.6 -> 14.4-15.2 ms).
+    - Other CPUs (an AMD EPYC with AVX2, 2026-12-23): the optimized IR shows VF x UF = 16 for the force and
+      gradient loops of riemann and classic (f64 and f32: 4 lanes x 4) and 8 for riemann-muscl's force loop,
+      4 for the density loop (whose vector body has a vector remainder). Rows hold ~18 candidates at the
+      implosion's reach 2, so most rows are largely scalar: padded to 16, riemann's force pass at n = 101 went
+      23.8 -> 18.0 ms (exact sums, f64; benchmarks/NOTES.md, twelfth session). 16 covers VF x UF = 8 too; the
+      density loop gains nothing padded (6.2 -> 6.7 ms at 4), so it is not. The earlier trial of padding here
+      (2026-12-22: 4 lanes for the force loop, 8 for the light ones) missed VF x UF = 16 and was slower.
+    `PADS` overrides (experiments, tests). Never on a GPU, where each thread runs its candidates serially."""
     from ..backend import current, is_f64
+    if PADS is not None and loop in PADS:
+        return int(PADS[loop])
     cur = current()
-    if cur is None or cur["arch"] != "cpu" or not wide_vectors() or (is_f64() and not grid.variable_reach):
+    if cur is None or cur["arch"] != "cpu":
+        return 1
+    if not wide_vectors():
+        return 1 if loop == "density" else 16
+    if is_f64() and not grid.variable_reach:
         return 1
     lanes = 4 if is_f64() else 8  # the 256-bit vectors LLVM prefers there
-    return 2 * lanes if light else lanes
+    return lanes if loop == "force" else 2 * lanes
+
+
+def min_padded_remainder(pad):
+    """The shortest remainder (row length mod `pad`) that for_each_candidate pads up to `pad`; shorter ones run
+    one candidate at a time. AVX-512: 1 (every row padded, as measured there). Other CPUs: pad / 4 (4 of 16):
+    a few scalar candidates cost less than a block of 16 lanes, and rows of a few candidates (3D, the fine cells
+    of adaptive h around a Sedov blast) stay unpadded (benchmarks/NOTES.md, twelfth session)."""
+    if MIN_REMAINDER is not None:
+        return int(MIN_REMAINDER)
+    return 1 if wide_vectors() else max(1, pad // 4)
 
 
 def skip_beyond_support(method):
