@@ -40,7 +40,7 @@ def wide_vectors():
     return _has_avx512() if WIDE is None else bool(WIDE)
 
 
-def lane_pad(grid, loop):
+def lane_pad(grid, loop, exact_sums=False):
     """The multiple that for_each_candidate rounds each row's candidate range up to (1: none), for the pair loop
     `loop` ("density", "gradient" or "force") over `grid`. LLVM vectorises a pair loop with a vector of VF
     candidates, interleaved UF times, and runs a row's remainder (len mod VF x UF) one candidate at a time, so a
@@ -48,13 +48,15 @@ def lane_pad(grid, loop):
     remove that remainder: worth it where the scalar remainder costs more than the extra vector lanes.
     - AVX-512 (the Xeon, 2026-12-15/21): f32 16 (density, gradient) / 8 (force); f64 with variable reach 8 / 4
       (a step 18.5-18.9 -> 15.8-16.4 ms at n = 101); f64 with one reach none (padded was 12.5-13.6 -> 14.4-15.2 ms).
-    - Other CPUs (an AMD EPYC with AVX2, 2026-12-23): the optimized IR shows VF x UF = 16 for the force and
-      gradient loops of riemann and classic (f64 and f32: 4 lanes x 4) and 8 for riemann-muscl's force loop,
-      4 for the density loop (whose vector body has a vector remainder). Rows hold ~18 candidates at the
-      implosion's reach 2, so most rows are largely scalar: padded to 16, riemann's force pass at n = 101 went
-      23.8 -> 18.0 ms (exact sums, f64; benchmarks/NOTES.md, twelfth session). 16 covers VF x UF = 8 too; the
-      density loop gains nothing padded (6.2 -> 6.7 ms at 4), so it is not. The earlier trial of padding here
-      (2026-12-22: 4 lanes for the force loop, 8 for the light ones) missed VF x UF = 16 and was slower.
+    - Other CPUs (an AMD EPYC with AVX2, 2026-12-23): the optimized IR shows the force and gradient loops
+      vectorised 4 vectors of 256 bits at a time: VF x UF = 16 candidates with f64 or `exact_sums` (int64
+      sums, also in f32), 32 in f32 with float sums (8 for riemann-muscl's f64 force loop), and 4 or 8 for the
+      density loop, whose vector body has a vector remainder. Rows hold ~18 candidates at the implosion's
+      reach 2, so most rows are largely scalar: padded, riemann's f64 force pass at n = 101 went 23.8 -> 18.0
+      ms (exact sums), a f32 step (float sums) 16.6 -> 7.1 ms (classic 10.2 -> 5.8; benchmarks/NOTES.md,
+      twelfth session). 16 covers VF x UF = 8 too; the density loop gains nothing padded (6.2 -> 6.7 ms at 4,
+      f32 10.2 -> 11.1 at 8), so it is not. The earlier trial here (2026-12-22: 4 lanes for the force loop, 8
+      for the light ones) missed these blocks and was slower.
     `PADS` overrides (experiments, tests). Never on a GPU, where each thread runs its candidates serially."""
     from ..backend import current, is_f64
     if PADS is not None and loop in PADS:
@@ -62,8 +64,8 @@ def lane_pad(grid, loop):
     cur = current()
     if cur is None or cur["arch"] != "cpu":
         return 1
-    if not wide_vectors():
-        return 1 if loop == "density" else 16
+    if not wide_vectors():  # 4 vectors of 256 bits: 16 lanes of 64 bits (f64, or exact sums' int64), else 32
+        return 1 if loop == "density" else (16 if is_f64() or exact_sums else 32)
     if is_f64() and not grid.variable_reach:
         return 1
     lanes = 4 if is_f64() else 8  # the 256-bit vectors LLVM prefers there
