@@ -11,8 +11,9 @@ A pair loop calls `for_each_neighbour(xi, reals, ghosts, hook, si, acc)`: for ea
 ((2 reach + 1)^(dim-1) rows, each a contiguous index range of the at most 2 reach + 1 cells that the ball of
 radius reach cells around the particle touches) it calls `hook(si, src, j, acc)` for every candidate j of
 both sets; `hook` does the distance test (branch-free) and accumulates into `acc`. The pair passes call
-`for_each_candidate`, the same loop whose rows may be padded to the CPU's vector width (core/tuning.lane_pad:
-on AVX-512, f32 and f64 with adaptive h; the hook gets a `valid` flag and takes the position from `candidate_x`).
+`for_each_candidate`, the same loop whose rows may be padded to the CPU's vector block (core/tuning.lane_pad:
+on AVX-512 in f32 and f64 with adaptive h, on AVX2 the force and gradient loops; the hook gets a `valid` flag
+and takes the position from `candidate_x`).
 
 Adaptive h (`variable_reach`, every dimension): the cells are sized for the smallest support and every cell has its
 own reach, an exact bound from the supports of the particles around it (`update_reach`, docs/performance.md
