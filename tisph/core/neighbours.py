@@ -274,7 +274,8 @@ class CellGrid:
     def for_each_candidate(self, xi, reals: ti.template(), ghosts: ti.template(), hook: ti.template(),
                            si: ti.template(), acc: ti.template(), pad: ti.template()):
         """for_each_neighbour with each row's index range rounded up to a multiple of `pad` (a static power of
-        two, 1: none; lane_pad): hook(si, src, j, valid, acc) for the candidates j and the padding ones (valid
+        two, 1: none; lane_pad) where its remainder is at least tuning.min_padded_remainder(pad) (shorter
+        remainders run as they are): hook(si, src, j, valid, acc) for the candidates j and the padding ones (valid
         False: the hook must make them contribute exactly 0, e.g. at `candidate_x`). A row's padding never
         runs past the set's last particle."""
         self._cells(xi, reals, ghosts, hook, si, acc, True, pad)
@@ -309,7 +310,7 @@ class CellGrid:
               si: ti.template(), acc: ti.template(), masked: ti.template(), pad: ti.template()):
         """The (2 reach + 1)^(dim-1) rows around cell c (their cells within the ball: `_ball_range`), row offsets
         an odometer (the last axis fastest). Each row's range of reals, then of ghosts, rounded up to `pad`
-        (> 1) but not past the set's end (start[ncells])."""
+        (> 1; see for_each_candidate) but not past the set's end (start[ncells])."""
         n = self.ncell[None]
         ncells = self._ncells() if ti.static(pad > 1) else 0
         x0 = ti.max(c[0] - reach, 0)

@@ -52,7 +52,7 @@ class Passes:
         self.view = ti.types.struct(x=vec, v=vec, m=float, rho=float, p=float, c=float, h=float, **self.extra)
         self.bits = float_bits_int()
         # candidate rows padded to the vector width on the CPU, the padding lanes placed far away (core/tuning.py)
-        self.pad, self.force_pad = lane_pad(grid, "density"), lane_pad(grid, "force", exact_sums)
+        self.pad, self.force_pad = lane_pad(grid, "density", exact_sums), lane_pad(grid, "force", exact_sums)
         # a costly hook: test the support first, where that is faster (core/tuning.py)
         self.skip = skip_beyond_support(method)
         # the neighbour sums (core/sums.py: float, or order-independent fixed point for exact_sums)
