@@ -140,6 +140,24 @@ def test_light_particles_do_not_clump(cpu64, kernel, density, clumps):
         assert min(closest) > 0.2
 
 
+
+def test_riemann_muscl_wall_layer_does_not_pair(cpu64):
+    # Given riemann-muscl at n = 121 between t = 0.065 and 0.085, when the shock running along the wall x = 0
+    # has compressed the light gas 4-5x and the first layer of particles sits 0.1-0.4 dx from the wall,
+    cfg, sim = make(121, "riemann-muscl")
+    dx = 0.3 / 121
+    closest = []
+    for t in (0.065, 0.07, 0.075, 0.08, 0.085):
+        sim.run(t)
+        closest.append(sim.closest_pair() / dx)
+    print("riemann-muscl n = 121, closest pair / dx at t = 0.065 ... 0.085: " + " ".join(f"{c:.3g}" for c in closest))
+    # Then no pair comes closer than 0.2 dx (issue 11's bound). With the reconstruction in a particle's pair
+    # with its own mirror image, whose limiter cannot see a jump (docs/second_order.md S9), the wall-normal
+    # motion of the first layer went undamped and a particle of the second layer came to 0.18 dx of one
+    # pressed against the wall (t = 0.075, 0.08); with first-order dissipation in that pair every pair stays
+    # beyond 0.28 dx in this window.
+    assert min(closest) > 0.2
+
 @pytest.fixture(scope="module")
 def early(cpu64):
     cfg, sim = make(121)

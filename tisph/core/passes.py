@@ -49,7 +49,12 @@ class Passes:
         self.extra = dict(method.pair_fields())  # per-particle fields the method's pair hook reads
         if self.conduction > 0.0:
             self.extra["u"] = float  # the conduction term reads u_j (reals and ghosts have the field)
-        self.view = ti.types.struct(x=vec, v=vec, m=float, rho=float, p=float, c=float, h=float, **self.extra)
+        # `needs_pair_ids`: the view also carries src_id, the memory index of the real particle behind it (a
+        # ghost's source), so that a pair hook can tell a particle's own mirror image (riemann-muscl)
+        self.pair_ids = bool(getattr(method, "needs_pair_ids", False))
+        ids = dict(src_id=ti.i32) if self.pair_ids else {}
+        self.view = ti.types.struct(x=vec, v=vec, m=float, rho=float, p=float, c=float, h=float, **self.extra,
+                                    **ids)
         self.bits = float_bits_int()
         # candidate rows padded to the vector width on the CPU, the padding lanes placed far away (core/tuning.py)
         self.pad, self.force_pad = lane_pad(grid, "density", exact_sums), lane_pad(grid, "force", exact_sums)
@@ -62,9 +67,20 @@ class Passes:
     @ti.func
     def load(self, s: ti.template(), j):
         """The pair-loop view of particle j of set s (reals or ghosts share these field names), with the
-        method's own pair fields."""
-        return self.view(x=s.x[j], v=s.v[j], m=s.m[j], rho=s.rho[j], p=s.p[j], c=s.c[j], h=s.h[j],
-                         **{name: ti.static(self._extra_field(s, name))[j] for name in self.extra})
+        method's own pair fields (and src_id, if the method asks for it)."""
+        v = self.view(x=s.x[j], v=s.v[j], m=s.m[j], rho=s.rho[j], p=s.p[j], c=s.c[j], h=s.h[j],
+                      **{name: ti.static(self._extra_field(s, name))[j] for name in self.extra})
+        if ti.static(self.pair_ids):
+            v.src_id = self._source_index(s, j)
+        return v
+
+    @ti.func
+    def _source_index(self, s: ti.template(), j):
+        """j for a real particle, the memory index of its source for a ghost."""
+        k = j
+        if ti.static(s.is_ghost):
+            k = s.src[j]
+        return k
 
     def _extra_field(self, s, name):
         """The field of `s` behind the view's extra member `name`: the method's pair fields live in s.pair."""

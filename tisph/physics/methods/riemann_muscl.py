@@ -15,7 +15,9 @@ CMES 143, 1713, who uses limited reconstruction in the dissipative terms of a Ro
   below u = 0 ahead of the Noh shock), the velocity and the density with the pair-range clip;
 - p*_a keeps the particles' own pressures (reconstructing them there overshoots at rarefaction heads, S5).
 The limiter is multiplied by MAGMA2's close-pair switch (S2), so pairs closer than the local mean spacing get
-the full first-order dissipation. Every reconstructed quantity is a symmetric function of the pair (swapping
+the full first-order dissipation, and it is 0 for a particle and its own mirror image at a wall (S9): there the
+pair limiter is blind (the image's slopes are the particle's own, reflected, so Phi_w = 1 whatever the flow),
+and the wall's Riemann problem is solved from the particle's own state, as in `riemann`. Every reconstructed quantity is a symmetric function of the pair (swapping
 i and j swaps the two midpoint values), so p*_ij = p*_ji and u*_ij e_ij = u*_ji e_ji: momentum and total
 energy are conserved exactly in semi-discrete form, as for `riemann`. Gradients: core/gradients.py (S1).
 """
@@ -34,6 +36,7 @@ class RiemannMUSCL(Riemann):
     reconstruct_impedance = True
     heavy_pair = None  # a costly hook: the support tested first where that is faster (core/tuning.py)
     splits_dissipation = False  # True: pair_result also gets the coefficient of p*_b alone
+    needs_pair_ids = True  # the pair views carry src_id: a particle's own mirror image is told apart (S9)
 
     def pair_fields(self):
         d = self.dim
@@ -47,6 +50,7 @@ class RiemannMUSCL(Riemann):
         """Eqs. (17)-(18) of `riemann` with the reconstructed pair states of the module docstring."""
         r = r2 * inv_r
         limit = close_pair_factor(r, 0.5 * (si.inv_spacing + sj.inv_spacing))
+        limit = ti.select(si.src_id == sj.src_id, 0.0, limit)  # j is i's own mirror image (S9): first order
         # normal velocity (times r) and its slopes along x_ij
         w_i, w_j = si.v.dot(x_ij), sj.v.dot(x_ij)
         sw_i, sw_j = x_ij.dot(si.grad_v @ x_ij), x_ij.dot(sj.grad_v @ x_ij)
