@@ -17,9 +17,10 @@ CMES 143, 1713, who uses limited reconstruction in the dissipative terms of a Ro
 The limiter is multiplied by MAGMA2's close-pair switch (S2), so pairs closer than the local mean spacing get
 the full first-order dissipation, and it is 0 for a particle and its own mirror image at a wall (S9): there the
 pair limiter is blind (the image's slopes are the particle's own, reflected, so Phi_w = 1 whatever the flow),
-and the wall's Riemann problem is solved from the particle's own state, as in `riemann`. Every reconstructed quantity is a symmetric function of the pair (swapping
-i and j swaps the two midpoint values), so p*_ij = p*_ji and u*_ij e_ij = u*_ji e_ji: momentum and total
-energy are conserved exactly in semi-discrete form, as for `riemann`. Gradients: core/gradients.py (S1).
+and the wall's Riemann problem is solved from the particle's own state, as in `riemann`. Every reconstructed
+quantity is a symmetric function of the pair (swapping i and j swaps the two midpoint values), so
+p*_ij = p*_ji and u*_ij e_ij = u*_ji e_ji: momentum and total energy are conserved exactly in semi-discrete
+form, as for `riemann`. Gradients: core/gradients.py (S1).
 """
 import taichi as ti
 
