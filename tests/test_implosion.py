@@ -140,7 +140,6 @@ def test_light_particles_do_not_clump(cpu64, kernel, density, clumps):
         assert min(closest) > 0.2
 
 
-
 def test_riemann_muscl_wall_layer_does_not_pair(cpu64):
     # Given riemann-muscl at n = 121 between t = 0.065 and 0.085, when the shock running along the wall x = 0
     # has compressed the light gas 4-5x and the first layer of particles sits 0.1-0.4 dx from the wall,
@@ -157,6 +156,7 @@ def test_riemann_muscl_wall_layer_does_not_pair(cpu64):
     # pressed against the wall (t = 0.075, 0.08); with first-order dissipation in that pair every pair stays
     # beyond 0.28 dx in this window.
     assert min(closest) > 0.2
+
 
 @pytest.fixture(scope="module")
 def early(cpu64):
