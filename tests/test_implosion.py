@@ -149,7 +149,8 @@ def test_riemann_muscl_wall_layer_does_not_pair(cpu64):
     for t in (0.065, 0.07, 0.075, 0.08, 0.085):
         sim.run(t)
         closest.append(sim.closest_pair() / dx)
-    print("riemann-muscl n = 121, closest pair / dx at t = 0.065 ... 0.085: " + " ".join(f"{c:.3g}" for c in closest))
+    print("riemann-muscl n = 121, closest pair / dx at t = 0.065 ... 0.085: "
+          + " ".join(f"{c:.3g}" for c in closest))
     # Then no pair comes closer than 0.2 dx (issue 11's bound). With the reconstruction in a particle's pair
     # with its own mirror image, whose limiter cannot see a jump (docs/second_order.md S9), the wall-normal
     # motion of the first layer went undamped and a particle of the second layer came to 0.18 dx of one

@@ -68,11 +68,11 @@ class Passes:
     def load(self, s: ti.template(), j):
         """The pair-loop view of particle j of set s (reals or ghosts share these field names), with the
         method's own pair fields (and src_id, if the method asks for it)."""
-        v = self.view(x=s.x[j], v=s.v[j], m=s.m[j], rho=s.rho[j], p=s.p[j], c=s.c[j], h=s.h[j],
-                      **{name: ti.static(self._extra_field(s, name))[j] for name in self.extra})
+        out = self.view(x=s.x[j], v=s.v[j], m=s.m[j], rho=s.rho[j], p=s.p[j], c=s.c[j], h=s.h[j],
+                        **{name: ti.static(self._extra_field(s, name))[j] for name in self.extra})
         if ti.static(self.pair_ids):
-            v.src_id = self._source_index(s, j)
-        return v
+            out.src_id = self._source_index(s, j)
+        return out
 
     @ti.func
     def _source_index(self, s: ti.template(), j):
