@@ -98,7 +98,8 @@ class RiemannMUSCLCorrected(RiemannMUSCL):
     symmetric in i and j, so G_ji = -G_ij: momentum and total energy stay conserved to round-off. In smooth
     flow G removes most of the zeroth-order error of the SPH pressure-gradient sum that caps riemann-muscl's
     order on the Gresho vortex; at jumps (Phi -> 0) it is the plain kernel gradient. In 1D it is less accurate than riemann-muscl (MG83 L1(rho) 0.0018 against
-    0.0010): a variant for smooth multi-dimensional flow, not the default."""
+    0.0010): a variant for smooth multi-dimensional flow, not the default. A particle's pair with its own mirror
+    image keeps the plain gradient (Phi = 0 there, S9), as it keeps riemann's first-order dissipation."""
     name = "riemann-muscl-cg"
 
     def pair_fields(self):
@@ -117,6 +118,7 @@ class RiemannMUSCLCorrected(RiemannMUSCL):
         ps, rs = si.p + sj.p, si.rho + sj.rho
         jump = (ti.abs(si.p - sj.p) * rs + ti.abs(si.rho - sj.rho) * ps) / (ps * rs)
         smooth = ti.max(1.0 - 10.0 * jump, 0.0)
+        smooth = ti.select(si.src_id == sj.src_id, 0.0, smooth)  # own mirror image: plain gradient (S9)
         gw = g0 + smooth * ((0.5 * (si.renorm + sj.renorm)) @ g0 - g0)
         # the pressure part p*_a with G_ij, the viscous part p*_b with the plain gradient g0 along x_ij: its
         # heating is then coef_b (v_i - u* e_ij).g0 for each particle, as in riemann-muscl (with G_ij, whose
