@@ -75,21 +75,51 @@ class RealParticles:
             for f in ti.static(range(len(self.permuted))):
                 self.permuted[f][k] = self.scratch[f][k]
 
-    def load(self, *, x, v, m, u, h, ident=None, a=None, du=None, w=None):
-        n, dim = self.n, self.dim
-        self.x.from_numpy(np.asarray(x, dtype=np_float()).reshape(n, dim))
-        self.v.from_numpy(np.asarray(v, dtype=np_float()).reshape(n, dim))
-        self.m.from_numpy(np.asarray(m, dtype=np_float()).reshape(n))
-        self.u.from_numpy(np.asarray(u, dtype=np_float()).reshape(n))
-        self.h.from_numpy(np.asarray(h, dtype=np_float()).reshape(n))
-        self.ident.from_numpy(np.arange(n, dtype=np.int32) if ident is None else np.asarray(ident, np.int32))
-        self.a.from_numpy(np.zeros((n, dim), np_float()) if a is None else np.asarray(a, np_float()).reshape(n, dim))
-        self.du.from_numpy(np.zeros(n, np_float()) if du is None else np.asarray(du, np_float()).reshape(n))
-        self.w.from_numpy(np.zeros(n, np_float()) if w is None else np.asarray(w, np_float()).reshape(n))
+    # the fields state() and snapshots read, in one kernel launch: a field's own to_numpy / from_numpy compiles
+    # one kernel per field and Simulation (ten or more compilations a Simulation, ~1 s of its setup)
+    STATE = ("x", "v", "m", "u", "h", "a", "du", "w", "ident", "rho", "p", "c", "vsig")
+
+    def load(self, *, x, v, m, u, h, ident=None, a=None, du=None, w=None, rho=None):
+        """Set the evolved fields (a, du, w and rho default to 0, ident to the scene order 0..n-1)."""
+        n, dim, f = self.n, self.dim, np_float()
+        vec = lambda q: np.ascontiguousarray(np.asarray(q, f).reshape(n, dim))  # noqa: E731
+        sca = lambda q: np.ascontiguousarray(np.asarray(q, f).reshape(n))  # noqa: E731
+        self._load(vec(x), vec(v), sca(m), sca(u), sca(h),
+                   np.arange(n, dtype=np.int32) if ident is None else np.ascontiguousarray(ident, np.int32),
+                   vec(np.zeros((n, dim)) if a is None else a), sca(np.zeros(n) if du is None else du),
+                   sca(np.zeros(n) if w is None else w), sca(np.zeros(n) if rho is None else rho))
+
+    @ti.kernel
+    def _load(self, x: ti.types.ndarray(), v: ti.types.ndarray(), m: ti.types.ndarray(), u: ti.types.ndarray(),
+              h: ti.types.ndarray(), ident: ti.types.ndarray(), a: ti.types.ndarray(), du: ti.types.ndarray(),
+              w: ti.types.ndarray(), rho: ti.types.ndarray()):
+        for i in range(self.n):
+            for d in ti.static(range(self.dim)):
+                self.x[i][d], self.v[i][d], self.a[i][d] = x[i, d], v[i, d], a[i, d]
+            self.m[i], self.u[i], self.h[i], self.ident[i] = m[i], u[i], h[i], ident[i]
+            self.du[i], self.w[i], self.rho[i] = du[i], w[i], rho[i]
 
     def to_numpy(self, names=("x", "v", "m", "u", "h", "rho", "p", "c", "a", "du", "ident")):
-        """Copies of the named fields, in the current (cell) memory order."""
-        return {k: getattr(self, k).to_numpy() for k in names}
+        """Copies of the named fields (any of STATE), in the current (cell) memory order."""
+        unknown = set(names) - set(self.STATE)
+        if unknown:
+            raise KeyError(f"not a particle state field: {', '.join(sorted(unknown))}")
+        n, dim, f = self.n, self.dim, np_float()
+        out = {k: np.empty((n, dim) if k in ("x", "v", "a") else n, np.int32 if k == "ident" else f)
+               for k in self.STATE}
+        self._dump(*(out[k] for k in self.STATE))
+        return {k: out[k] for k in names}
+
+    @ti.kernel
+    def _dump(self, x: ti.types.ndarray(), v: ti.types.ndarray(), m: ti.types.ndarray(), u: ti.types.ndarray(),
+              h: ti.types.ndarray(), a: ti.types.ndarray(), du: ti.types.ndarray(), w: ti.types.ndarray(),
+              ident: ti.types.ndarray(), rho: ti.types.ndarray(), p: ti.types.ndarray(), c: ti.types.ndarray(),
+              vsig: ti.types.ndarray()):
+        for i in range(self.n):
+            for d in ti.static(range(self.dim)):
+                x[i, d], v[i, d], a[i, d] = self.x[i][d], self.v[i][d], self.a[i][d]
+            m[i], u[i], h[i], du[i], w[i] = self.m[i], self.u[i], self.h[i], self.du[i], self.w[i]
+            ident[i], rho[i], p[i], c[i], vsig[i] = self.ident[i], self.rho[i], self.p[i], self.c[i], self.vsig[i]
 
 
 @ti.data_oriented

@@ -208,14 +208,17 @@ class Passes:
         acc += ti.select((r2 < rs * rs) & (r2 > 0.0), 1, 0)
 
     @ti.kernel
-    def count_pairs(self, reals: ti.template(), ghosts: ti.template(), out: ti.template()):
-        """out[i] = number of neighbours j != i inside the support (reals and ghosts): the pair
-        interactions each pass evaluates for particle i (throughput metric, problems.md §4)."""
+    def count_pairs(self, reals: ti.template(), ghosts: ti.template()) -> ti.i64:
+        """The number of ordered pairs (i, j != i) inside the support (reals i, reals and ghosts j): the pair
+        interactions each pass evaluates (throughput metric, problems.md §4). An integer sum: exact in any
+        order."""
+        total = ti.i64(0)
         for i in range(reals.n):
             si = self.view(x=reals.x[i], h=reals.h[i])
             cnt = 0
             self.grid.for_each_neighbour(si.x, reals, ghosts, self._pair_count_hook, si, cnt)
-            out[i] = cnt
+            total += cnt
+        return total
 
     @ti.func
     def _nearest_hook(self, si: ti.template(), src: ti.template(), j, acc: ti.template()):
@@ -225,12 +228,14 @@ class Passes:
             acc = ti.min(acc, ti.select(j != si.h_index, r2, ti.math.inf))
 
     @ti.kernel
-    def nearest(self, reals: ti.template(), ghosts: ti.template(), out: ti.template()):
-        """out[i] = squared distance from i to its nearest other real particle within the neighbour grid's
-        reach (inf if none): the particle-clumping diagnostic (docs/clumping.md)."""
+    def nearest(self, reals: ti.template(), ghosts: ti.template()) -> float:
+        """The squared distance between the closest two real particles within the neighbour grid's reach (inf
+        if none): the particle-clumping diagnostic (docs/clumping.md). A minimum: exact in any order."""
+        best = ti.math.inf
         for i in range(reals.n):
             si = ti.Struct(x=reals.x[i], h_index=i)
             r2 = ti.math.inf
             self.grid.for_each_neighbour(si.x, reals, ghosts, self._nearest_hook, si, r2)
-            out[i] = r2
+            ti.atomic_min(best, r2)
+        return best
 

@@ -9,7 +9,6 @@ import numpy as np
 import taichi as ti
 
 from ..physics.eos import IdealGas
-from ..backend import np_float
 from ..errors import SimulationFailure, StepLimitReached
 from .box import Box
 from .gradients import GradientPass
@@ -85,8 +84,6 @@ class Simulation:
         self.integrator = Leapfrog(serial=self.serial)
         self.check = FailureCheck(self.box)
         self.ghosts = GhostParticles(cfg.dim, 64, self.extra)  # grown (and retried) by _neighbours if too small
-        self._pair_counts = ti.field(ti.i32, shape=self.n)  # count_pairs' output: one field, one compilation
-        self._nearest = ti.field(float, shape=self.n)       # closest_pair's output, likewise
         self.t, self.steps, self.dt = 0.0, 0, None
         self._crossings = 0  # particles reflected at a wall so far (walls.py, "Crossing")
         self.n_ghosts = 0
@@ -318,10 +315,10 @@ class Simulation:
 
     def restore(self, snap):
         self.reals.load(x=snap["x"], v=snap["v"], m=snap["m"], u=snap["u"], h=snap["h"], ident=snap["ident"],
-                        a=snap["a"], du=snap["du"], w=snap["w"])
-        # the summation density of the snapshot: the next step recomputes it first, but the state (p for
-        # diagnostics) between restore and that step must be the snapshot's
-        self.reals.rho.from_numpy(np.asarray(snap["rho"], dtype=np_float()).reshape(self.n))
+                        a=snap["a"], du=snap["du"], w=snap["w"],
+                        # the summation density of the snapshot: the next step recomputes it first, but the
+                        # state (p for diagnostics) between restore and that step must be the snapshot's
+                        rho=snap["rho"])
         self.t, self.steps = float(snap["t"]), int(snap["step"])
         self.dt, self.h_max = float(snap["dt"]), float(snap["h_max"])
         self.h_min = float(np.min(snap["h"]))  # = finish_step's minimum of the same h
@@ -331,10 +328,8 @@ class Simulation:
 
     def closest_pair(self):
         """The smallest distance between two real particles now (within the support; inf if no pair)."""
-        self.passes.nearest(self.reals, self.ghosts, self._nearest)
-        return float(np.sqrt(self._nearest.to_numpy().min()))
+        return float(np.sqrt(self.passes.nearest(self.reals, self.ghosts)))
 
     def count_pairs(self):
         """Ordered pairs (i, j != i) inside the support, reals and ghosts, at the current state."""
-        self.passes.count_pairs(self.reals, self.ghosts, self._pair_counts)
-        return int(self._pair_counts.to_numpy().astype(np.int64).sum())
+        return int(self.passes.count_pairs(self.reals, self.ghosts))

@@ -83,8 +83,13 @@ class PairSums:
             self._set_units()
 
     def _set_units(self):
-        self.unit.from_numpy(self._unit_np.astype(np_float()))
-        self.inv_unit.from_numpy((1.0 / self._unit_np).astype(np_float()))
+        self._write_units(self._unit_np.astype(np_float()), (1.0 / self._unit_np).astype(np_float()))
+
+    @ti.kernel
+    def _write_units(self, unit: ti.types.ndarray(), inv_unit: ti.types.ndarray()):
+        # one kernel for both fields (two from_numpy calls compile one kernel each, per PairSums)
+        for k in range(self.unit.shape[0]):
+            self.unit[k], self.inv_unit[k] = unit[k], inv_unit[k]
 
     def _type(self, name, dtype):
         shape = self.shapes[name]
