@@ -17,6 +17,10 @@ from matplotlib.figure import Figure
 from ..errors import TisphError
 
 _BLOCK = 16  # frame sizes are multiples of this (video.py's macro_block_size)
+# contourpy's "serial" algorithm (its newer one) traces the same level sets as matplotlib's default "mpl2014",
+# 1.5-1.7x faster on a frame (benchmarks/NOTES.md, fourteenth session); they differ only in how a saddle
+# cell's polygons are joined, which moves no band boundary
+CONTOUR_ALGORITHM = "serial"
 
 
 def round_up_block(n, k=_BLOCK):
@@ -53,10 +57,11 @@ def _contours(ax, image, box_lo, box_hi, levels, cmap, lines, drawn=None):
     xs, ys, img = _fill_box(image, box_lo, box_hi)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # "no contour levels were found" for a flat field is not an error
-        cs = ax.contourf(xs, ys, img, levels=levels, cmap=cmap, extend="both")
+        cs = ax.contourf(xs, ys, img, levels=levels, cmap=cmap, extend="both", algorithm=CONTOUR_ALGORITHM)
         artists = [cs]
         if lines and len(levels) > 2:
-            artists.append(ax.contour(xs, ys, img, levels=levels[1:-1], colors="k", linewidths=0.4, alpha=0.6))
+            artists.append(ax.contour(xs, ys, img, levels=levels[1:-1], colors="k", linewidths=0.4, alpha=0.6,
+                                      algorithm=CONTOUR_ALGORITHM))
     ax.set_xlim(box_lo[0], box_hi[0])
     ax.set_ylim(box_lo[1], box_hi[1])
     ax.set_aspect("equal")
