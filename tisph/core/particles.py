@@ -76,7 +76,7 @@ class RealParticles:
                 self.permuted[f][k] = self.scratch[f][k]
 
     # the fields state() and snapshots read, in one kernel launch: a field's own to_numpy / from_numpy compiles
-    # one kernel per field and Simulation (ten or more compilations a Simulation, ~1 s of its setup)
+    # one kernel per field and Simulation (29 compilations a Simulation before, benchmarks/NOTES.md)
     STATE = ("x", "v", "m", "u", "h", "a", "du", "w", "ident", "rho", "p", "c", "vsig")
 
     def load(self, *, x, v, m, u, h, ident=None, a=None, du=None, w=None, rho=None):

@@ -17,9 +17,9 @@ from matplotlib.figure import Figure
 from ..errors import TisphError
 
 _BLOCK = 16  # frame sizes are multiples of this (video.py's macro_block_size)
-# contourpy's "serial" algorithm (its newer one) traces the same level sets as matplotlib's default "mpl2014",
-# 1.5-1.7x faster on a frame (benchmarks/NOTES.md, fourteenth session); they differ only in how a saddle
-# cell's polygons are joined, which moves no band boundary
+# contourpy's "serial" algorithm (its newer one) traces the same level sets as matplotlib's default "mpl2014"
+# in about half the time of a frame's render() (benchmarks/NOTES.md, fourteenth session); the frames differ in
+# ~1e-5 of their pixels, by one colour level (how a saddle cell's polygons are joined)
 CONTOUR_ALGORITHM = "serial"
 
 
