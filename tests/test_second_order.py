@@ -223,3 +223,62 @@ def test_skipping_candidates_beyond_the_support_changes_no_bit():
     # Then every field is equal bit for bit: a skipped candidate's terms are exact zeros (the kernel is 0
     # beyond its support and the skip radius is a hair wider), and exact sums do not depend on the order
     assert proc.stdout.strip().splitlines()[-1] == "differ", proc.stdout
+
+
+@ti.data_oriented
+class SelfImageProbe:
+    """Sum over each real particle's pairs with its own mirror images (faces, edges, corners) of the method's
+    pair hook (dv, du), evaluated as the force pass does (pair views from `passes.load`)."""
+
+    def __init__(self, sim):
+        self.sim = sim
+        self.dv = ti.Vector.field(sim.dim, float, shape=sim.n)
+        self.du = ti.field(float, shape=sim.n)
+        self.npairs = ti.field(ti.i32, shape=sim.n)
+
+    @ti.func
+    def hook(self, si: ti.template(), src: ti.template(), j, acc: ti.template()):
+        if ti.static(src.is_ghost):
+            if src.src[j] == acc.i:  # i's own mirror image
+                sj = self.sim.passes.load(src, j)
+                x_ij = si.x - sj.x
+                r2 = x_ij.dot(x_ij)
+                hbar = 0.5 * (si.h + sj.h)
+                inv_r = 1.0 / ti.sqrt(r2)
+                fw = self.sim.kernel.f_inv_r(r2, inv_r, hbar)
+                if fw != 0.0:
+                    dv, du = self.sim.method.force_pair(si, sj, x_ij, r2, inv_r, hbar, fw)
+                    acc.dv += dv
+                    acc.du += du
+                    acc.n += 1
+
+    @ti.kernel
+    def run(self, reals: ti.template(), ghosts: ti.template()):
+        for i in range(reals.n):
+            si = self.sim.passes.load(reals, i)
+            acc = ti.Struct(dv=ti.Vector.zero(float, self.sim.dim), du=0.0, n=0, i=i)
+            self.sim.grid.for_each_neighbour(si.x, reals, ghosts, self.hook, si, acc)
+            k = reals.ident[i]
+            self.dv[k], self.du[k], self.npairs[k] = acc.dv, acc.du, acc.n
+
+
+def test_self_image_pair_is_riemanns_wall_problem(cpu64):
+    # Given particles moving in all directions, with random densities and pressures, in a walled 2D box,
+    from support import random_box_state
+    cfg, state = random_box_state(2, 12, seed=11, walls=True, h_spread=0.2)
+    out = {}
+    for method in ("riemann", "riemann-muscl", "riemann-muscl-cg"):
+        sim = Simulation(cfg, state, method=method)
+        probe = SelfImageProbe(sim)
+        probe.run(sim.reals, sim.ghosts)
+        out[method] = probe.dv.to_numpy(), probe.du.to_numpy(), probe.npairs.to_numpy()
+    dv0, du0, n0 = out["riemann"]
+    assert n0.sum() > 50  # every particle of the first layers meets its images
+    # Then a particle's pairs with its own mirror images give the second-order methods exactly riemann's terms
+    # (docs/second_order.md S9: no reconstruction there, riemann-muscl-cg's plain kernel gradient), to the
+    # round-off of their different arithmetic (Z = sqrt(gamma p rho) against rho c, w_i - w_j against v_ij.x_ij)
+    for method in ("riemann-muscl", "riemann-muscl-cg"):
+        dv, du, n = out[method]
+        assert np.array_equal(n, n0)
+        assert np.allclose(dv, dv0, rtol=0, atol=1e-12 * np.abs(dv0).max()), method
+        assert np.allclose(du, du0, rtol=0, atol=1e-12 * np.abs(du0).max()), method
