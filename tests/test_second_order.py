@@ -243,7 +243,7 @@ class SelfImageProbe:
                 sj = self.sim.passes.load(src, j)
                 x_ij = si.x - sj.x
                 r2 = x_ij.dot(x_ij)
-                hbar = 0.5 * (si.h + sj.h)
+                hbar = self.sim.passes.hbar(si, src, j)  # the force pass's pair h
                 inv_r = 1.0 / ti.sqrt(r2)
                 fw = self.sim.kernel.f_inv_r(r2, inv_r, hbar)
                 if fw != 0.0:

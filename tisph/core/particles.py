@@ -105,8 +105,8 @@ class RealParticles:
         if unknown:
             raise KeyError(f"not a particle state field: {', '.join(sorted(unknown))}")
         n, dim, f = self.n, self.dim, np_float()
-        out = {k: np.empty((n, dim) if k in ("x", "v", "a") else n, np.int32 if k == "ident" else f)
-               for k in self.STATE}
+        out = {k: np.empty((n, dim) if isinstance(getattr(self, k), ti.MatrixField) else n,
+                           np.int32 if k == "ident" else f) for k in self.STATE}
         self._dump(*(out[k] for k in self.STATE))
         return {k: out[k] for k in names}
 
