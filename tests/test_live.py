@@ -38,7 +38,11 @@ def xvfb():
             pytest.fail("TISPH_REQUIRE_VULKAN=1 but Xvfb is not installed")
         pytest.skip("Xvfb is not installed (Debian: xvfb)")
     rfd, wfd = os.pipe()
-    proc = subprocess.Popen([exe, "-displayfd", str(wfd), "-screen", "0", "1024x768x24", "-nolisten", "tcp"],
+    # -noreset: by default Xvfb resets when its last client disconnects, and a client that connects during the
+    # reset is refused; the display probe, the run's own probe and the window poll below connect and disconnect
+    # in turn, so without it GLFW's XOpenDisplay failed now and then ("cannot initialize GLFW", CI 2026-12-23)
+    proc = subprocess.Popen([exe, "-displayfd", str(wfd), "-screen", "0", "1024x768x24", "-nolisten", "tcp",
+                             "-noreset"],
                             pass_fds=(wfd,), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     os.close(wfd)
     try:
@@ -68,6 +72,9 @@ def xvfb():
         proc.wait(timeout=30)
 
 
+_IGNORE_X_ERRORS = None
+
+
 def _top_level_names(display):
     """Names of the top-level windows on `display` (libX11 through ctypes), or None without libX11."""
     path = ctypes.util.find_library("X11")
@@ -81,6 +88,13 @@ def _top_level_names(display):
                              ctypes.POINTER(ctypes.c_uint)]
     x.XFetchName.argtypes = [ctypes.c_void_p, ctypes.c_ulong, ctypes.POINTER(ctypes.c_char_p)]
     x.XCloseDisplay.argtypes = [ctypes.c_void_p]
+    # a window can close between XQueryTree and XFetchName (BadWindow); Xlib's default handler would end this
+    # process, so errors are ignored here (the handler is kept referenced for as long as it is installed)
+    global _IGNORE_X_ERRORS
+    if _IGNORE_X_ERRORS is None:
+        _IGNORE_X_ERRORS = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p)(lambda d, e: 0)
+        x.XSetErrorHandler.restype, x.XSetErrorHandler.argtypes = ctypes.c_void_p, [ctypes.c_void_p]
+        x.XSetErrorHandler(ctypes.cast(_IGNORE_X_ERRORS, ctypes.c_void_p))
     dpy = x.XOpenDisplay(display.encode())
     if not dpy:
         return []
