@@ -240,3 +240,32 @@ def test_padding_lanes_change_no_bit(fp, h_mode):
     # Then every field is equal bit for bit: a padding lane's terms are exact zeros (the kernel and its gradient
     # are 0 that far, the support test skips it) and exact sums do not depend on how many zeros they add.
     assert proc.stdout.strip().splitlines()[-1] == "differ", proc.stdout
+
+
+@pytest.mark.parametrize("dim,walls", [(1, (True,)), (2, (True, False)), (2, (True, True)), (3, (True, False, True))])
+def test_ghost_count_in_numpy_is_the_kernels(cpu64, dim, walls):
+    # Given random positions in a box with mirror walls on some axes and a radius of a fifth of the box,
+    from tisph.core.box import Box
+    from tisph.core.particles import GhostParticles, RealParticles
+    from tisph.core.walls import MirrorWalls
+    rng = np.random.default_rng(7 + dim)
+    x = rng.uniform(0.0, 1.0, (300, dim))
+    reals, ghosts = RealParticles(dim, len(x)), GhostParticles(dim, 1)
+    reals.x.from_numpy(x)
+    walls_ = MirrorWalls(Box((0.0,) * dim, (1.0,) * dim, walls))
+    # When the ghosts are counted in NumPy (what sizes a Simulation's first ghost set, before any kernel is
+    # compiled for it) and by the generating kernel (which counts past its capacity of 1),
+    # Then both give the same number (the same rule: nearer than the radius to each wall of an image's code)
+    assert walls_.count_np(x, 0.2) == walls_.generate(reals, ghosts, 0.2) > 0
+
+
+def test_first_ghost_set_fits_the_initial_ghosts(cpu64):
+    # Given the implosion's walled quarter box (its step kernels compiled for the ghost set in use),
+    from tisph.scene import SCENES_DIR, load_scene
+    sc = load_scene(SCENES_DIR / "implosion.py")
+    cfg = sc.resolve([("n", 21)])
+    sim = Simulation(cfg, sc.initial_state(cfg))
+    # When it is built (primed: the first evaluation), Then its first ghost set, sized from the NumPy count,
+    # held every ghost: it was not grown (a grown set compiled the step's kernels a second time) and holds
+    # twice the initial ghosts, so that it still fits as the gas near the walls compresses
+    assert sim.ghosts.capacity == 2 * sim.n_ghosts + 64

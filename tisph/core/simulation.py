@@ -83,7 +83,12 @@ class Simulation:
         self._fallbacks = 0  # particles that used the plain SPH gradient (core/gradients.py), summed
         self.integrator = Leapfrog(serial=self.serial)
         self.check = FailureCheck(self.box)
-        self.ghosts = GhostParticles(cfg.dim, 64, self.extra)  # grown (and retried) by _neighbours if too small
+        # the first ghost set holds twice the initial state's ghosts (counted in NumPy): the step's kernels are
+        # compiled for a particle set, so a set that grew at the first step compiled them twice (a small-N
+        # Simulation's fused step: ~40 % of its construction, benchmarks/NOTES.md, fifteenth session); grown
+        # (and retried) by _neighbours if the ghosts still outgrow it
+        n_ghosts0 = self.walls.count_np(st["x"], self.kernel.support * self.h_max)
+        self.ghosts = GhostParticles(cfg.dim, 2 * n_ghosts0 + 64, self.extra)
         self.t, self.steps, self.dt = 0.0, 0, None
         self._crossings = 0  # particles reflected at a wall so far (walls.py, "Crossing")
         self.n_ghosts = 0

@@ -18,6 +18,7 @@ diagnostics.csv; a particle still outside after the reflection is a failure (phy
 """
 import itertools
 
+import numpy as np
 import taichi as ti
 
 
@@ -32,6 +33,22 @@ class MirrorWalls:
         self.dim, self.lo, self.hi, self.walls = dim, list(box.lo), list(box.hi), box.walls
         self.codes = [code for code in itertools.product((0, 1, 2), repeat=dim)
                       if any(code) and all(self.walls[d] or code[d] == 0 for d in range(dim))]
+
+    def count_np(self, x, radius):
+        """How many ghosts `generate` makes for the positions x (N x dim) at `radius`, in NumPy (the same rule:
+        a particle gets the image of a code if it is nearer than `radius` to each of the code's walls): sizes
+        the first ghost set before any kernel is compiled for it (simulation.py)."""
+        x = np.asarray(x, float).reshape(-1, self.dim)
+        total = 0
+        for code in self.codes:
+            near = np.ones(len(x), bool)
+            for d, c in enumerate(code):
+                if c == 1:
+                    near &= x[:, d] - self.lo[d] < radius
+                elif c == 2:
+                    near &= self.hi[d] - x[:, d] < radius
+            total += int(np.count_nonzero(near))
+        return total
 
     @ti.func
     def mirror(self, x, flip):
