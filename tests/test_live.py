@@ -29,28 +29,37 @@ RUN = [str(ROOT / "scenes" / "implosion.py"), "--method", "riemann", "--n", "21"
 RUN_LIVE = [*RUN[:RUN.index("--t-end")], "--t-end", "2.5", *RUN[RUN.index("--t-end") + 2:]]
 
 
-@pytest.fixture(scope="module")
-def xvfb():
-    """A private X server; yields its DISPLAY (Xvfb picks a free display number and reports it)."""
+def _start_xvfb(*options):
+    """(process, read end of its display pipe) of a private Xvfb, or a skip / failure where there is none."""
     exe = shutil.which("Xvfb")
     if exe is None:
         if REQUIRE:
             pytest.fail("TISPH_REQUIRE_VULKAN=1 but Xvfb is not installed")
         pytest.skip("Xvfb is not installed (Debian: xvfb)")
     rfd, wfd = os.pipe()
-    # -noreset: by default Xvfb resets when its last client disconnects, and a client that connects during the
-    # reset is refused; the display probe, the run's own probe and the window poll below connect and disconnect
-    # in turn, so without it GLFW's XOpenDisplay failed now and then ("cannot initialize GLFW", CI 2026-12-23)
     proc = subprocess.Popen([exe, "-displayfd", str(wfd), "-screen", "0", "1024x768x24", "-nolisten", "tcp",
-                             "-noreset"],
-                            pass_fds=(wfd,), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                             *options], pass_fds=(wfd,), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     os.close(wfd)
+    return proc, rfd
+
+
+def _display_of(rfd):
+    ready, _, _ = select.select([rfd], [], [], 30)
+    number = os.read(rfd, 64).decode().strip() if ready else ""
+    if not number:
+        pytest.fail("Xvfb did not report a display within 30 s")
+    return f":{number}"
+
+
+@pytest.fixture(scope="module")
+def xvfb():
+    """A private X server; yields its DISPLAY (Xvfb picks a free display number and reports it)."""
+    # -noreset: by default Xvfb resets when its last client disconnects, and a client that connects during the
+    # reset is refused; the display probe below and the test's window poll connect and disconnect in turn
+    # (the run itself holds a connection while it opens its window: render/live.py DisplayHold)
+    proc, rfd = _start_xvfb("-noreset")
     try:
-        ready, _, _ = select.select([rfd], [], [], 30)
-        number = os.read(rfd, 64).decode().strip() if ready else ""
-        if not number:
-            pytest.fail("Xvfb did not report a display within 30 s")
-        display = f":{number}"
+        display = _display_of(rfd)
         from tisph.render.live import display_problem   # a GGUI window in a child process (Vulkan + X)
         old = os.environ.get("DISPLAY")
         os.environ["DISPLAY"] = display
@@ -164,3 +173,37 @@ def test_live_without_a_display_runs_headless(tmp_path, display):
     assert len(lines) == 1, err
     assert lines[0].startswith("tisph: --live: ") and lines[0].endswith("the run goes on headless")
     assert ("DISPLAY is not set" if display is None else f"DISPLAY={display}") in lines[0]
+
+
+def test_a_held_connection_keeps_a_bare_xvfb_from_resetting():
+    # Given a private Xvfb started as xvfb-run starts it (it resets when its last client disconnects, wiping
+    # the atoms clients made), with tisph's DisplayHold open on it (what `--live` holds while it opens its window),
+    from tisph.render.live import DisplayHold
+    proc, rfd = _start_xvfb()
+    try:
+        display = _display_of(rfd)
+        hold = DisplayHold(display)
+        if not hold.held:
+            pytest.skip("libX11 cannot be loaded to hold a connection")
+        x = ctypes.CDLL(ctypes.util.find_library("X11"))
+        x.XOpenDisplay.restype, x.XOpenDisplay.argtypes = ctypes.c_void_p, [ctypes.c_char_p]
+        x.XInternAtom.restype, x.XInternAtom.argtypes = ctypes.c_ulong, [ctypes.c_void_p, ctypes.c_char_p, ctypes.c_int]
+        x.XCloseDisplay.argtypes = [ctypes.c_void_p]
+        # When one client makes an atom and disconnects (the probe child's pattern), and another connects,
+        a = x.XOpenDisplay(display.encode())
+        assert a and x.XInternAtom(a, b"TISPH_RESET_PROBE", 0) != 0
+        x.XCloseDisplay(a)
+        time.sleep(0.5)   # time for a reset to happen, if the server were left without a client
+        b = x.XOpenDisplay(display.encode())
+        # Then the second client connects and the atom still exists: the server did not reset (without the
+        # hold it does: the connection is refused during the reset, or the atom is gone after it)
+        assert b, "the X server refused a connection"
+        try:
+            assert x.XInternAtom(b, b"TISPH_RESET_PROBE", 1) != 0
+        finally:
+            x.XCloseDisplay(b)
+            hold.release()
+    finally:
+        os.close(rfd)
+        proc.terminate()
+        proc.wait(timeout=30)

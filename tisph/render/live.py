@@ -9,9 +9,13 @@ compiles the interpolation and frame kernels) is drawn before the run starts.
 
 Where no window can be opened (DISPLAY unset, no X server, no Vulkan device for GGUI), `open_live` prints one
 line and returns None, and the run goes on headless. GLFW ends the whole process (exit status 1) when it
-cannot reach a display, so a window is first tried in a short-lived child process.
+cannot reach a display, so a window is first tried in a short-lived child process; meanwhile one X
+connection is held open (`DisplayHold`), so that a bare Xvfb (xvfb-run) does not reset between the child's
+disconnect and the window's connect and refuse the window.
 """
 import atexit
+import ctypes
+import ctypes.util
 import math
 import os
 import subprocess
@@ -61,14 +65,50 @@ def display_problem():
     return f"no window could be opened on DISPLAY={display} ({why})"
 
 
+class DisplayHold:
+    """One X connection to $DISPLAY held open while the window is tried and shown. An X server resets when
+    its last client disconnects (Xvfb and `xvfb-run` do, unless started with -noreset), and a client that
+    connects during the reset is refused: the probe child's disconnect could reset a bare Xvfb just as the
+    window connected, and GLFW then ended the whole run (seen in CI, 2026-12-23). With this connection open the
+    server is never left without a client. Needs libX11 (which GLFW loads anyway); without it, nothing is held."""
+
+    def __init__(self, display):
+        self._x = self._dpy = None
+        path = ctypes.util.find_library("X11") if display else None
+        if path is None:
+            return
+        try:
+            x = ctypes.CDLL(path)
+        except OSError:
+            return
+        x.XOpenDisplay.restype, x.XOpenDisplay.argtypes = ctypes.c_void_p, [ctypes.c_char_p]
+        x.XCloseDisplay.argtypes = [ctypes.c_void_p]
+        dpy = x.XOpenDisplay(display.encode())
+        if dpy:
+            self._x, self._dpy = x, dpy
+
+    @property
+    def held(self):
+        return self._dpy is not None
+
+    def release(self):
+        if self._dpy is not None:
+            self._x.XCloseDisplay(self._dpy)
+            self._dpy = None
+
+
 def open_live(scene, cfg, *, quiet=False):
     """A LiveView for this run, or None after one line on stderr saying why none can be shown."""
+    hold = DisplayHold(os.environ.get("DISPLAY", ""))
     problem = display_problem()
     if problem is None:
         try:
-            return LiveView(scene, cfg, quiet=quiet)
+            view = LiveView(scene, cfg, quiet=quiet)
+            view.hold = hold   # released when the window closes
+            return view
         except BackendError as exc:
             problem = str(exc)
+    hold.release()
     print(f"tisph: --live: {problem}; the run goes on headless", file=sys.stderr)
     return None
 
@@ -112,6 +152,7 @@ class LiveView:
         self._last = None
         self._method = ""
         self._closed = False
+        self.hold = None           # open_live's DisplayHold
         t0 = time.perf_counter()
         self._draw(st, 0.0, 0, "initial state")   # compiles the kernels
         t1 = time.perf_counter()
@@ -193,6 +234,8 @@ class LiveView:
             from .tiui import destroy_window
             self._closed = True
             destroy_window(self.window)
+            if self.hold is not None:
+                self.hold.release()
 
     def close(self):
         """Close the window and print the updates drawn and their share of the run time."""
