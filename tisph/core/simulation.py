@@ -85,7 +85,7 @@ class Simulation:
         self.check = FailureCheck(self.box)
         # the first ghost set holds twice the initial state's ghosts (counted in NumPy): the step's kernels are
         # compiled for a particle set, so a set that grew at the first step compiled them twice (a small-N
-        # Simulation's fused step: ~40 % of its construction, benchmarks/NOTES.md, fifteenth session); grown
+        # Simulation's fused step: 25-40 % of its cold construction, benchmarks/NOTES.md, fifteenth session); grown
         # (and retried) by _neighbours if the ghosts still outgrow it
         n_ghosts0 = self.walls.count_np(st["x"], self.kernel.support * self.h_max)
         self.ghosts = GhostParticles(cfg.dim, 2 * n_ghosts0 + 64, self.extra)
