@@ -5,6 +5,9 @@ subprocess (one backend.init per process), through tisph.core.simulation.Simulat
 at every output time t_k = every, 2 every, ... <= t_end:
 
   closest        the closest pair of particles / dx (Simulation.closest_pair): particle clumping shows here
+  closest_at     that pair's midpoint (x, y), and closest_local its distance in the two particles' local mean
+                 spacings (m/rho)^(1/2): a close approach in compressed gas stays near its spacing, a pair forming
+                 goes to 0 in it
   symmetry       the scene's x <-> y mirror error (max |q_i - q_mirror(i)| / max |q|, rho and p)
 and at the end: steps, wall_s (stepping only), particle_steps_per_s, energy_drift, status (a failed run,
 physics.md §10, is recorded with its message).
@@ -50,6 +53,28 @@ def binned(state, lo, hi, cells=CELLS):
     return rho_c.reshape(cells, cells), p_c.reshape(cells, cells)
 
 
+def closest_pair_indices(x, d, rel=1e-9):
+    """(i, j) of a pair of points of x (N x dim) at distance <= d (1 + rel), the one nearest to each other if d is
+    the closest distance (Simulation.closest_pair), or None: a sweep along axis 0 of the points sorted there, one
+    vectorised comparison per rank offset until every pair that far apart in x is farther than d."""
+    x = np.asarray(x, float)
+    order = np.argsort(x[:, 0], kind="stable")
+    xs = x[order]
+    reach = d * (1.0 + rel)
+    best, pair = np.inf, None
+    for k in range(1, len(xs)):
+        gap = xs[k:, 0] - xs[:-k, 0]
+        near = gap <= reach
+        if not near.any():
+            break
+        r = np.sqrt(((xs[k:][near] - xs[:-k][near]) ** 2).sum(axis=1))
+        m = int(np.argmin(r))
+        if r[m] < best:
+            a = np.flatnonzero(near)[m]
+            best, pair = r[m], (int(order[a]), int(order[a + k]))
+    return pair if best <= reach else None
+
+
 # ---------------------------------------------------------------- one run (in the worker process)
 def run_one(method, n, t_end, every, fields_path, sets=()):
     import taichi as ti
@@ -63,7 +88,7 @@ def run_one(method, n, t_end, every, fields_path, sets=()):
     dx = (hi[0] - lo[0]) / scene.module.geometry(cfg)[2]
     sym = scene.hook("symmetry_error")
     row = dict(method=method, n=n, N=len(init.m), t_end=t_end, kernel=cfg.kernel, status="completed",
-               failure=None, times=[], closest=[], symmetry=[])
+               failure=None, times=[], closest=[], closest_at=[], closest_local=[], symmetry=[])
     sim = Simulation(cfg, init, method=method)
     ti.sync()
     e0, wall, fields = sim.totals()["energy"], 0.0, {}
@@ -80,7 +105,17 @@ def run_one(method, n, t_end, every, fields_path, sets=()):
             wall += time.perf_counter() - t1
         st = sim.state()
         row["times"].append(t)
-        row["closest"].append(sim.closest_pair() / dx)
+        d = sim.closest_pair()
+        row["closest"].append(d / dx)
+        pair = closest_pair_indices(st["x"], d) if np.isfinite(d) else None
+        if pair is not None:  # where it is, and its distance in local mean spacings (m / rho)^(1/2) of the two
+            i, j = pair
+            loc = 0.5 * (np.sqrt(st["m"][i] / st["rho"][i]) + np.sqrt(st["m"][j] / st["rho"][j]))
+            row["closest_at"].append([float(v) for v in 0.5 * (st["x"][i] + st["x"][j])])
+            row["closest_local"].append(float(d / loc))
+        else:
+            row["closest_at"].append(None)
+            row["closest_local"].append(None)
         row["symmetry"].append(float(sym(st)))
         if any(abs(t - c) < 1e-12 for c in CHECKPOINTS):
             fields[f"rho_{t:g}"], fields[f"p_{t:g}"] = binned(st, lo, hi)
@@ -146,15 +181,19 @@ def _f(x, fmt):
 
 def table(rows, conv, header):
     lines = [header, "", "| method | n | N | t reached | steps | wall [s] | particle-steps/s | closest pair / dx "
-             "(min over t) | at t | symmetry (max) | energy drift | status |", "|---|" * 1 + "---|" * 11]
+             "(min over t) | at t | where (x, y), / local spacing | symmetry (max) | energy drift | status |",
+             "|---|" * 1 + "---|" * 12]
     for r in rows:
-        at = ""
+        at, where = "", "—"
         if r.get("closest"):
-            at = f"{r['times'][int(np.argmin(r['closest']))]:g}"
+            k = int(np.argmin(r["closest"]))
+            at = f"{r['times'][k]:g}"
+            if r.get("closest_at") and r["closest_at"][k] is not None:  # recorded since the fifteenth session
+                where = f"({r['closest_at'][k][0]:.3f}, {r['closest_at'][k][1]:.3f}), {r['closest_local'][k]:.2f}"
         status = r["status"] if r["status"] == "completed" else f"{r['status']}: {r.get('failure')}"
         lines.append(f"| {r['method']} | {r['n']} | {r.get('N', '—')} | {_f(r.get('t_reached'), '.3g')} | "
                      f"{r.get('steps', '—')} | {_f(r.get('wall_s'), '.1f')} | "
-                     f"{_f(r.get('particle_steps_per_s'), '.3g')} | {_f(r.get('closest_min'), '.3f')} | {at} | "
+                     f"{_f(r.get('particle_steps_per_s'), '.3g')} | {_f(r.get('closest_min'), '.3f')} | {at} | {where} | "
                      f"{_f(r.get('symmetry_max'), '.1e')} | {_f(r.get('energy_drift'), '.1e')} | {status} |")
     lines += ["", "Self-convergence against the finest run of each method (L1 over the cells; order between "
               "consecutive n):", "", "| method | t | reference n | n | L1(ρ) | L1(p) | order ρ | order p |",
