@@ -43,6 +43,9 @@ def build_parser():
     p.add_argument("--frames-in-process", action="store_true", help="draw the frames of 2D scenes in this "
                    "process between time steps (slower; the same frames) instead of a worker process that draws "
                    "them while the run steps on")
+    p.add_argument("--jobs", type=int, default=None, help="methods run side by side in up to this many worker "
+                   "processes, the cores shared among them (default: one per method on the CPU for runs of 2000 "
+                   "particles or more; 1: one after another in this process; the same results)")
     p.add_argument("--live", action="store_true", help="show the running simulation in a window (needs a "
                    "display; without one the run goes on headless)")
     return p
@@ -184,28 +187,40 @@ def _main(args):
     initial.validated(cfg, IdealGas(cfg.gamma))
     if snapshot is not None:
         prepare_restart(snapshot, scene, dataclasses.replace(cfg, method=methods[0]), methods[0], initial)
+    if args.jobs is not None and args.jobs < 1:
+        raise ConfigError(f"--jobs must be a whole number >= 1, not {args.jobs}")
+    from .output.side_by_side import plan
+    side = plan(args.jobs, methods, args.arch, len(initial.m), args.threads, live=args.live,
+                restart=snapshot is not None)
     out_dir = prepare_out(args.out or Path("renders") / scene.name, methods, args.out is not None)
     worker = None
-    if renderer_name != "none" and not args.frames_in_process:
+    if renderer_name != "none" and not args.frames_in_process and side is None:
         from .output.frame_worker import FrameWorker
         worker = FrameWorker()  # starts now: its imports overlap this process's Taichi start and compiles
     try:
-        return _run(args, scene, cfg, methods, snapshot, renderer_name, past, off, out_dir, worker)
+        return _run(args, scene, cfg, methods, snapshot, renderer_name, past, off, out_dir, worker, side)
     finally:
         if worker is not None:
             worker.shutdown()
 
 
-def _run(args, scene, cfg, methods, snapshot, renderer_name, past, off, out_dir, worker):
+def _run(args, scene, cfg, methods, snapshot, renderer_name, past, off, out_dir, worker, side):
     from . import backend
     from .output.run import run_method
     from .reports import run_reports
     from .core.sums import fast_math_for
-    info = backend.init(args.arch, args.fp, threads=args.threads, quiet=args.quiet, fast_math=fast_math_for(cfg.sums))
+    if side is None:
+        info = backend.init(args.arch, args.fp, threads=args.threads, quiet=args.quiet,
+                            fast_math=fast_math_for(cfg.sums))
+        how = ""
+    else:  # the workers start Taichi, each its own runtime (output/side_by_side.py); this process never does
+        info = dict(arch=args.arch, fp=f"f{backend.parse_fp(args.fp)}")
+        how = (f", side by side ({side[0]} processes, {side[1]} thread{'s' if side[1] > 1 else ''} each; "
+               f"--jobs 1: one after another)")
     if worker is not None:
         worker.configure(info["fp"], info["fast_math"])
     if not args.quiet:
-        print(f"tisph: {scene.name} on {info['arch']} ({info['fp']}), methods: {', '.join(methods)}",
+        print(f"tisph: {scene.name} on {info['arch']} ({info['fp']}), methods: {', '.join(methods)}{how}",
               file=sys.stderr)
     if renderer_name != "none" and (past or off):
         figs = " and figures 5-8" if scene.hook("REPORT") == "implosion" else ""
@@ -221,6 +236,21 @@ def _run(args, scene, cfg, methods, snapshot, renderer_name, past, off, out_dir,
         from .render.live import open_live
         live = open_live(scene, cfg, quiet=args.quiet)
     results, failed, sinks = [], [], []
+
+    def announce(res):
+        if res["failure"] is not None:
+            failed.append(res)
+            print(f"tisph: {res['failure']}; outputs so far kept in {out_dir / res['method']}", file=sys.stderr)
+        elif not args.quiet:
+            print(f"tisph: {res['method']}: {res['steps']} steps in {res['wall_s']:.2f} s "
+                  f"(+{res['setup_s']:.2f} s setup/compile)", file=sys.stderr)
+
+    if side is not None:
+        from .output.side_by_side import run_side_by_side
+        results = run_side_by_side(scene, lambda m: dataclasses.replace(cfg, method=m), methods, out_dir,
+                                   renderer_name=renderer_name, fp=info["fp"], fast_math=fast_math_for(cfg.sums),
+                                   workers=side[0], threads=side[1], progress=not args.quiet, announce=announce)
+        methods = []  # run above
     try:
         for method in methods:
             mcfg = dataclasses.replace(cfg, method=method)
@@ -237,12 +267,7 @@ def _run(args, scene, cfg, methods, snapshot, renderer_name, past, off, out_dir,
             res["stills"] = sink.stills if sink is not None else {}
             sinks.append((res, sink))
             results.append(res)
-            if res["failure"] is not None:
-                failed.append(res)
-                print(f"tisph: {res['failure']}; outputs so far kept in {out_dir / method}", file=sys.stderr)
-            elif not args.quiet:
-                print(f"tisph: {method}: {res['steps']} steps in {res['wall_s']:.2f} s "
-                      f"(+{res['setup_s']:.2f} s setup/compile)", file=sys.stderr)
+            announce(res)
         if worker is not None:  # the worker may still draw the last frames: the report needs its stills
             worker.finish()
             for res, sink in sinks:

@@ -30,6 +30,14 @@ class SimulationFailure(TisphError):
         super().__init__(f"{who}run failed at step {step}, t = {time:.6g}: particle {particle} has "
                          f"{field} = {value}{where}")
 
+    def __reduce__(self):  # keyword-only arguments: rebuilt from them (a worker process sends it back)
+        return (_simulation_failure, (dict(step=self.step, time=self.time, particle=self.particle, field=self.field,
+                                           value=self.value, position=self.position, method=self.method),))
+
+
+def _simulation_failure(kw):
+    return SimulationFailure(**kw)
+
 
 class StepLimitReached(TisphError):
     """The run reached cfg.max_steps before its end time: a requested stop, not a failure."""
