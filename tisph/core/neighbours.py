@@ -292,6 +292,13 @@ class CellGrid:
         self._cells(xi, reals, ghosts, hook, si, acc, False, 1)
 
     @ti.func
+    def for_each_row(self, xi, reals: ti.template(), ghosts: ti.template(), hook: ti.template(),
+                     si: ti.template(), acc: ti.template()):
+        """hook(si, src, s0, s1, acc) once per non-empty row of for_each_neighbour, [s0, s1) its contiguous index
+        range in src: for a caller that walks the range itself (the pixel gather's lanes, render/grid.py)."""
+        self._cells(xi, reals, ghosts, hook, si, acc, False, 0)
+
+    @ti.func
     def candidate_x(self, xi, src: ti.template(), j, valid):
         """x_j, or for a padding lane (valid False) a point `far` from xi, where every kernel term is 0."""
         return ti.select(valid, src.x[j], xi + self.far)
@@ -333,18 +340,22 @@ class CellGrid:
                 base = self.flat(row)
                 for src, start in ti.static(((reals, self.start), (ghosts, self.gstart))):
                     s0, s1 = start[base + a0], start[base + a1 + 1]
-                    end = s1
-                    if ti.static(pad > 1):  # a remainder padded to a whole vector block, unless it is short
-                        rem = (s1 - s0) & (pad - 1)
-                        if rem >= ti.static(tuning.min_padded_remainder(pad)):
-                            end = ti.min(s1 + pad - rem, start[ncells])
-                    for j in range(s0, end):
-                        if ti.static(not masked):
-                            hook(si, src, j, acc)
-                        elif ti.static(pad == 1):
-                            hook(si, src, j, True, acc)
-                        else:
-                            hook(si, src, j, j < s1, acc)
+                    if ti.static(pad == 0):  # for_each_row: the caller walks the range itself
+                        if s0 < s1:
+                            hook(si, src, s0, s1, acc)
+                    else:
+                        end = s1
+                        if ti.static(pad > 1):  # a remainder padded to a whole vector block, unless it is short
+                            rem = (s1 - s0) & (pad - 1)
+                            if rem >= ti.static(tuning.min_padded_remainder(pad)):
+                                end = ti.min(s1 + pad - rem, start[ncells])
+                        for j in range(s0, end):
+                            if ti.static(not masked):
+                                hook(si, src, j, acc)
+                            elif ti.static(pad == 1):
+                                hook(si, src, j, True, acc)
+                            else:
+                                hook(si, src, j, j < s1, acc)
             # next row: the last axis fastest
             carry = True
             for e in ti.static(range(self.dim - 1)):

@@ -1,7 +1,7 @@
 """SPH smoothing kernels W(r, h) by name (physics.md §1), dimension-generic.
 
 Each kernel offers two `ti.func`s on the squared distance r2 = |x_ij|^2 (so the Gaussian needs no sqrt):
-  w(r2, h) -> W(r, h)
+  w(r2, h) -> W(r, h)     (from w_ih(r2, ih) -> W(r, 1/ih), for callers that hold ih = 1/h per particle)
   f(r2, h) -> F <= 0 with grad_i W_ij = F * x_ij, x_ij = x_i - x_j; F = W'(r)/r for every kernel but
   `gaussian-tc`, whose gradient is held at its peak near r = 0 (see there).
 Both are exactly 0 at and beyond the support radius `support * h` (branch-free `ti.select`, so the pair loops
@@ -50,7 +50,13 @@ def _pow(a, d: ti.template()):
 
 
 class _Kernel:
-    """What every kernel shares: `f_inv_r`, the gradient factor F for a caller that already holds 1/r."""
+    """What every kernel shares: `w` from the kernel's `w_ih` (W for a caller that holds 1/h: the pixel gather
+    of render/grid.py) and `f_inv_r`, the gradient factor F for a caller that already holds 1/r."""
+
+    @ti.func
+    def w(self, r2, h):
+        """W(r, h): the only division, 1/h (divisions dominate the pair loop's cost, docs/performance.md §4)."""
+        return self.w_ih(r2, 1.0 / h)
 
     @ti.func
     def f_inv_r(self, r2, inv_r, h):
@@ -73,8 +79,7 @@ class Gaussian(_Kernel):
                             3: math.erfc(3.0) + 6.0 / math.sqrt(math.pi) * math.exp(-9.0)}[dim]
 
     @ti.func
-    def w(self, r2, h):
-        ih = 1.0 / h  # the only division: divisions dominate the pair loop's cost (docs/performance.md §4)
+    def w_ih(self, r2, ih):
         q2 = r2 * ih * ih
         return ti.select(q2 < 9.0, self.sigma * _pow(ih, self.dim) * exp_neg(-q2), 0.0)
 
@@ -97,8 +102,7 @@ class CubicSpline(_Kernel):
         self.sigma = {1: 2.0 / 3.0, 2: 10.0 / (7.0 * math.pi), 3: 1.0 / math.pi}[dim]
 
     @ti.func
-    def w(self, r2, h):
-        ih = 1.0 / h
+    def w_ih(self, r2, ih):
         q = ti.sqrt(r2) * ih
         t = ti.max(2.0 - q, 0.0)
         inner = 1.0 - 1.5 * q * q + 0.75 * q * q * q
@@ -128,8 +132,7 @@ class WendlandC2(_Kernel):
         self.sigma = {1: 5.0 / 8.0, 2: 7.0 / (4.0 * math.pi), 3: 21.0 / (16.0 * math.pi)}[dim]
 
     @ti.func
-    def w(self, r2, h):
-        ih = 1.0 / h
+    def w_ih(self, r2, ih):
         q = ti.sqrt(r2) * ih
         t = ti.max(1.0 - 0.5 * q, 0.0)
         shape = 0.0
@@ -189,8 +192,7 @@ class GaussianTC(_Kernel):
         self.held = math.exp(-0.5) - e9  # the bracket's q^2-derivative at q_c, times -1
 
     @ti.func
-    def w(self, r2, h):
-        ih = 1.0 / h
+    def w_ih(self, r2, ih):
         q2 = r2 * ih * ih
         return ti.select(q2 < 9.0, self.sigma * _pow(ih, self.dim) * (exp_neg(-q2) - self.E9 * (10.0 - q2)), 0.0)
 

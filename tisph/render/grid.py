@@ -10,8 +10,9 @@ S(x_p) = sum_j (m_j / rho_j) W(|x_p - x_j|, h_j), which restores a uniform field
 sum is deficient: next to walls (no ghosts here) and at the edge of empty regions.
 
 Unlike sarracen's per-particle scatter onto pixels (float atomics), this is a gather: the particles are
-binned by `neighbours.CellGrid` (cell width >= kernel support x max h, counting sort), copied into cell
-order, and every pixel sums over the rows of its 3x3 neighbouring cells. Each pixel writes only itself: no
+binned by `neighbours.CellGrid` (cells of half the largest support, counting sort), copied into cell order,
+and every pixel sums over the rows of cells that its support's ball touches (`for_each_row`), LANES particles at
+a time into separate partial sums added in a fixed order (`_row_hook`). Each pixel writes only itself: no
 atomics, bitwise deterministic (docs/design.md §2.7, §3.3.8). No Python loop runs over particles or pixels.
 
 Pixel (ix, iy) has its centre at box_lo + (i + 1/2) * (box_hi - box_lo) / res; images are (ny, nx) arrays
@@ -26,20 +27,24 @@ from ..backend import np_float
 from ..core.box import Box
 from ..core.neighbours import CellGrid
 
+LANES = 4  # candidates a pixel sums at once, each into its own partial sum (see FieldInterpolator._row_hook)
+
 
 @ti.data_oriented
 class _ParticleSet:
-    """What the pixel gather reads of each particle: x position, vol = m/rho, h smoothing length, q fields."""
+    """What the pixel gather reads of each particle: x position, vol = m/rho, ih = 1/h (its inverse smoothing
+    length: no division per pixel and particle), q fields."""
 
     def __init__(self, capacity, fields):
         self.x = ti.Vector.field(2, float)        # position
         self.vol = ti.field(float)                # m_j / rho_j, the particle's volume
-        self.h = ti.field(float)                  # smoothing length
+        self.ih = ti.field(float)                 # 1 / smoothing length
         # the fields being rendered, one scalar field each (a 1-vector field made after the first kernel ran
         # fails Taichi 1.7.4's member-shape check)
         self.q = [ti.field(float) for _ in range(fields)]
         fb = ti.FieldsBuilder()
-        fb.dense(ti.i, capacity).place(self.x, self.vol, self.h, *self.q)
+        # LANES more than `capacity`: a row's last block of lanes reads up to LANES - 1 past the set's end
+        fb.dense(ti.i, capacity + LANES).place(self.x, self.vol, self.ih, *self.q)
         self._tree = fb.finalize()
 
 
@@ -113,7 +118,7 @@ class FieldInterpolator:
 
     def _load(self, n, x, vol, h, q):
         fp = np_float()
-        cap = self.capacity
+        cap = self.capacity + LANES  # the sets hold LANES more (see _ParticleSet)
 
         def pad(a, shape):
             out = np.zeros(shape, fp)
@@ -121,7 +126,7 @@ class FieldInterpolator:
             return out
         self._raw.x.from_numpy(pad(x, (cap, 2)))
         self._raw.vol.from_numpy(pad(vol, cap))
-        self._raw.h.from_numpy(pad(h, cap))
+        self._raw.ih.from_numpy(pad(1.0 / h, cap))
         for field, col in zip(self._raw.q, q):   # fields beyond the given ones are not read back
             field.from_numpy(pad(col, cap))
 
@@ -133,31 +138,44 @@ class FieldInterpolator:
             j = order[k]
             srt.x[k] = raw.x[j]
             srt.vol[k] = raw.vol[j]
-            srt.h[k] = raw.h[j]
+            srt.ih[k] = raw.ih[j]
             for f in ti.static(range(self.fields)):
                 srt.q[f][k] = raw.q[f][j]
 
     @ti.func
-    def _pixel_hook(self, xp: ti.template(), src: ti.template(), j, acc: ti.template()):
-        """One particle's share of a pixel: acc += vol_j W(|x_p - x_j|, h_j) * (q_j, 1), q_j one entry per
-        field. W is exactly 0 beyond the particle's own support, so the candidates from the 3x3 cells need no
-        distance test."""
-        d = xp - src.x[j]
-        wv = src.vol[j] * self.kernel.w(d.dot(d), src.h[j])
-        for f in ti.static(range(self.fields)):
-            acc[f] += wv * src.q[f][j]
-        acc[self.fields] += wv
+    def _row_hook(self, xp: ti.template(), src: ti.template(), s0, s1, acc: ti.template()):
+        """A row's particles' share of a pixel, LANES at a time: lane l of block b adds particle
+        j = s0 + LANES b + l into its own partial sum acc[:, l] (vol_j W(|x_p - x_j|, h_j) * (q_j, 1), one entry
+        per field); lanes past the row (j >= s1) add exactly 0. Separate sums need no reassociation, so LLVM can
+        put the lanes in one vector also with fast-math off (IEEE arithmetic, as exact sums run). A main-job frame
+        (n = 81, both fields, 320^2 pixels, two threads, fast-math off): 94 ms one candidate at a time with a
+        division by h_j each, 69 ms with 1/h_j stored, 35 ms in 4 lanes (2: 48 ms, 8: 41 ms; 2026-12-24).
+        W is exactly 0 beyond the particle's own support, so the candidates need no distance test."""
+        for b in range((s1 - s0 + LANES - 1) // LANES):
+            j0 = s0 + LANES * b
+            for lane in ti.static(range(LANES)):
+                j = j0 + lane
+                d = xp - src.x[j]
+                wv = ti.select(j < s1, src.vol[j] * self.kernel.w_ih(d.dot(d), src.ih[j]), 0.0)
+                for f in ti.static(range(self.fields)):
+                    acc[f, lane] += wv * src.q[f][j]
+                acc[self.fields, lane] += wv
 
     @ti.kernel
     def _gather(self, grid: ti.template(), srt: ti.template()):
         for iy, ix in self.shepard:
             xp = ti.Vector([self._lo0 + (ix + 0.5) * self._dx0, self._lo1 + (iy + 0.5) * self._dx1])
-            acc = ti.Vector.zero(float, self.fields + 1)
+            acc = ti.Matrix.zero(float, self.fields + 1, LANES)
             # the grid has no ghosts binned (gstart stays all zero), so passing `srt` twice adds no candidate
-            grid.for_each_neighbour(xp, srt, srt, self._pixel_hook, xp, acc)
-            for f in ti.static(range(self.fields)):
-                self.image[f][iy, ix] = acc[f]
-            self.shepard[iy, ix] = acc[self.fields]
+            grid.for_each_row(xp, srt, srt, self._row_hook, xp, acc)
+            for f in ti.static(range(self.fields + 1)):  # the lanes' partial sums, in a fixed order
+                total = acc[f, 0]
+                for lane in ti.static(range(1, LANES)):
+                    total += acc[f, lane]
+                if ti.static(f < self.fields):
+                    self.image[f][iy, ix] = total
+                else:
+                    self.shepard[iy, ix] = total
 
     # ------------------------------------------------------------------ public
     def interpolate(self, x, m, rho, h, q, normalise=False, *, empty=0.0):
