@@ -106,13 +106,17 @@ def test_ctrl_c_stops_every_worker_and_closes_their_mp4s(tmp_path, to_group):
          "0.5", "--frames", "50", "--set", "res=32", "stills=", "--quiet", "--jobs", "2", "--out", str(out)],
         out / "riemann" / "snapshot_0002.npz", send, cwd=ROOT, start_new_session=True)
     assert alive, "the run ended before the interrupt could be sent, twice"
-    # Then it exits 130 with one line, each method's run is recorded as interrupted, and its MP4s decode
+    # Then it exits 130 with one line, each method's run is recorded as interrupted, and its MP4s decode:
+    # riemann's hold the frames it had sent (at least its first); classic's, if it had sent one (it may still
+    # have been compiling, or waiting for a free frame slot)
     assert proc.returncode == 130 and "Traceback" not in err, err
     assert "interrupted" in err.strip().splitlines()[-1]
     for method in ("riemann", "classic"):
         meta = json.loads((out / method / "meta.json").read_text())
         assert meta.get("interrupted") is True and meta["t_final"] < 0.5, method
         for field in ("pressure", "density"):
-            assert probe(out / f"{method}_{field}.mp4")[0] >= 1, (method, field)
+            mp4 = out / f"{method}_{field}.mp4"
+            if method == "riemann" or mp4.exists():
+                assert probe(mp4)[0] >= 1, (method, field)
     assert not (out / "riemann" / "snapshot_0049.npz").exists()
     assert no_partial_files(out)

@@ -213,7 +213,7 @@ def _run(args, scene, cfg, methods, snapshot, renderer_name, past, off, out_dir,
         info = backend.init(args.arch, args.fp, threads=args.threads, quiet=args.quiet,
                             fast_math=fast_math_for(cfg.sums))
         how = ""
-    else:  # the workers start Taichi, each its own runtime (output/side_by_side.py); this process never does
+    else:  # each worker starts its own Taichi runtime; this one only draws the frames (output/side_by_side.py)
         info = dict(arch=args.arch, fp=f"f{backend.parse_fp(args.fp)}")
         how = (f", side by side ({side[0]} processes, {side[1]} thread{'s' if side[1] > 1 else ''} each; "
                f"--jobs 1: one after another)")

@@ -13,9 +13,13 @@ The results are the same bits as one after another: every pass gathers each part
 fixed order, the reductions are minima or integer sums, and a run's sums do not depend on the thread count
 (tests/test_side_by_side.py compares the snapshots). Each worker is a spawned process (never a fork of a
 process that may run Taichi) that starts its own Taichi runtime (backend.init: the one ti.init of that
-process, with the run's precision and fast-math), runs `output.run.run_method` with its frames drawn in that
-process (frames.FrameSink; the cores are full, so a frame worker would only take their time) and sends back
-its progress and its result (the Simulation stays in the worker).
+process, with the run's precision and fast-math), runs `output.run.run_method` and sends back its progress,
+its frames' states and its result (the Simulation stays in the worker). This process draws every method's
+frames (frames.FrameSink on its own one-thread Taichi runtime, started only for that, with the run's precision
+and fast-math, as the frame worker of output/frame_worker.py does): one matplotlib and one interpolator for the
+command instead of one per worker (2026-12-24, the main job: 66 -> 62 s with the frames drawn in each worker,
+xx s drawn here). A worker waits before sending a frame while SLOTS frames of all workers wait to be drawn, so
+memory stays flat.
 
 What a user sees is what a run one after another gives: one progress bar per method (on a terminal), a line
 per method as it ends, the same files, the same report. A physics failure stops its own method (its outputs
@@ -39,6 +43,7 @@ MIN_PARTICLES = 2000   # auto mode: below this, a worker's start (~1.5 s: Python
 TICK_S = 0.25          # how often this process checks that its workers are alive
 PROGRESS_S = 0.5       # how often a worker reports its progress
 STOP_WAIT_S = 120      # how long a stop waits for the workers to end their runs and close their files
+SLOTS = 2              # frames sent per worker and not yet drawn, at most
 
 
 def usable_cores():
@@ -78,13 +83,15 @@ def run_side_by_side(scene, cfg_of, methods, out_dir, *, renderer_name, fp, fast
     msgs, stop = ctx.Queue(), ctx.Event()
     todo = list(enumerate(methods))
     procs, results, error = {}, [None] * len(methods), None
+    frames = _FrameHost(scene, cfg_of, methods, out_dir, renderer_name, fp, fast_math)
+    slots = ctx.BoundedSemaphore(SLOTS * workers) if frames.on else None
     bars = _Bars(methods, cfg_of(methods[0]).t_end, progress)
 
     def start_next():
         k, method = todo.pop(0)
         p = ctx.Process(target=_work, name=f"tisph-{method}",
-                        args=(k, str(scene.path), cfg_of(method), method, str(out_dir), renderer_name, fp, fast_math,
-                              threads, msgs, stop, os.getpid()))
+                        args=(k, str(scene.path), cfg_of(method), method, str(out_dir), frames.on, fp, fast_math,
+                              threads, msgs, stop, slots, os.getpid()))
         p.start()
         procs[k] = p
 
@@ -94,9 +101,21 @@ def run_side_by_side(scene, cfg_of, methods, out_dir, *, renderer_name, fp, fast
         if kind == "progress":
             bars.update(k, msg[2], msg[3])
             return
+        if kind in ("fstart", "frame", "fclose"):
+            try:
+                frames.handle(kind, k, msg[2])
+            except TisphError as exc:  # an output that cannot be written: every run stops
+                error = error or exc
+                stop.set()
+            finally:
+                if kind == "frame":
+                    slots.release()
+            return
         procs.pop(k).join(timeout=10)
         bars.close(k)
+        frames.close(k)
         if kind == "done":
+            msg[2]["stills"] = frames.stills(k)
             results[k] = msg[2]
             if announce is not None:
                 announce(msg[2])
@@ -108,10 +127,14 @@ def run_side_by_side(scene, cfg_of, methods, out_dir, *, renderer_name, fp, fast
         if error is not None:
             stop.set()
 
+    # Ctrl-C is taken between messages, never inside a frame's drawing (a KeyboardInterrupt raised inside
+    # Taichi's kernel compilation comes out as a TaichiSyntaxError, and the frame would be lost as a warning)
+    sigint = _DeferredInterrupt(stop)
     try:
         while todo and len(procs) < workers:
             start_next()
         while procs:
+            sigint.check()
             try:
                 handle(msgs.get(timeout=TICK_S))
             except queue.Empty:
@@ -132,10 +155,12 @@ def run_side_by_side(scene, cfg_of, methods, out_dir, *, renderer_name, fp, fast
                 todo.clear()
     except KeyboardInterrupt:
         stop.set()
-        _wait_for(procs, msgs, handle)
+        _wait_for(procs, msgs, handle, sigint)  # the frames already sent are drawn (at most SLOTS a worker)
         raise
     finally:
+        sigint.restore()
         bars.close_all()
+        frames.close_all()
         for p in procs.values():  # only after an error above: they were asked to stop
             p.join(timeout=STOP_WAIT_S)
             if p.is_alive():
@@ -155,10 +180,11 @@ def _drain(msgs, handle, procs, k):
             pass
 
 
-def _wait_for(procs, msgs, handle):
-    """After a stop: let every worker end its run and close its files (their messages are read meanwhile)."""
+def _wait_for(procs, msgs, handle, sigint):
+    """After a stop: let every worker end its run and close its files (their messages are read meanwhile);
+    a second Ctrl-C stops waiting."""
     deadline = time.monotonic() + STOP_WAIT_S
-    while procs and time.monotonic() < deadline:
+    while procs and time.monotonic() < deadline and sigint.count < 2:
         try:
             handle(msgs.get(timeout=TICK_S))
         except queue.Empty:
@@ -166,8 +192,102 @@ def _wait_for(procs, msgs, handle):
                 if not p.is_alive():
                     _drain(msgs, handle, procs, k)
                     procs.pop(k, None)
-        except KeyboardInterrupt:  # a second Ctrl-C: stop waiting
-            break
+
+
+class _DeferredInterrupt:
+    """SIGINT, while installed (the main thread only), counts and asks the workers to stop; `check()` raises
+    the KeyboardInterrupt at a point of this process's choosing."""
+
+    def __init__(self, stop):
+        import threading
+        self.count, self.stop, self.old = 0, stop, None
+        if threading.current_thread() is threading.main_thread() and \
+                signal.getsignal(signal.SIGINT) is not signal.SIG_IGN:  # an ignored SIGINT stays ignored
+            self.old = signal.signal(signal.SIGINT, self._on_signal)
+
+    def _on_signal(self, signum, frame):
+        self.count += 1
+        self.stop.set()
+
+    def check(self):
+        if self.count:
+            raise KeyboardInterrupt
+
+    def restore(self):
+        if self.old is not None:
+            signal.signal(signal.SIGINT, self.old)
+            self.old = None
+
+
+class _FrameHost:
+    """The frames of every method, drawn in this process (see the module docstring); `on` False: none (a 1D or
+    3D scene, or renderer none)."""
+
+    def __init__(self, scene, cfg_of, methods, out_dir, renderer_name, fp, fast_math):
+        self.scene, self.cfg_of, self.methods, self.out_dir = scene, cfg_of, methods, out_dir
+        self.renderer_name = renderer_name
+        self.on = renderer_name != "none" and cfg_of(methods[0]).dim == 2
+        self.sinks, self._stills, self._interps = {}, {}, {}
+        if self.on:
+            from .. import backend
+            from .frames import FrameSink
+            backend.init("cpu", fp, threads=1, quiet=True, fast_math=fast_math)
+            # made now (matplotlib's import and figures) while the workers start, not at their first frame
+            for k, method in enumerate(methods):
+                self.sinks[k] = FrameSink(scene, cfg_of(method), out_dir, method, renderer_name,
+                                          make_interp=self._interp)
+
+    def _interp(self, key, n):  # one interpolator for the command (it grows for a larger n)
+        from . import frames
+        if key not in self._interps:
+            self._interps[key] = frames.make_interp(key, n)
+        return self._interps[key]
+
+    def handle(self, kind, k, arg):
+        if kind == "fclose":
+            self.close(k)
+        elif k not in self.sinks:
+            return
+        elif kind == "fstart":
+            self.sinks[k].start(self.methods[k], restart_t=arg)
+        elif kind == "frame":
+            self.sinks[k].draw(arg, self.methods[k])
+
+    def close(self, k):
+        sink = self.sinks.pop(k, None)
+        if sink is not None:
+            sink.close()
+            self._stills[k] = sink.stills
+
+    def stills(self, k):
+        return self._stills.get(k, {})
+
+    def close_all(self):
+        for k in list(self.sinks):
+            self.close(k)
+
+
+class _ForwardSink:
+    """A worker's frame sink (the interface run_method uses: start, frame, close, stills): it sends each
+    frame's state to the command's process, which draws it (_FrameHost)."""
+    KEYS = ("t", "x", "m", "rho", "h", "p")  # what a frame reads of the state
+
+    def __init__(self, k, msgs, slots, stop, parent):
+        self.k, self.msgs, self.slots, self.stop, self.parent = k, msgs, slots, stop, parent
+        self.stills = {}  # the command's process keeps them
+
+    def start(self, method, restart_t=None):
+        self.msgs.put(("fstart", self.k, restart_t))
+
+    def frame(self, sim, method, state=None):
+        st = state if state is not None else sim.state()
+        while not self.slots.acquire(timeout=TICK_S):  # the drawing lags: wait (memory stays flat)
+            if self.stop.is_set() or os.getppid() != self.parent:
+                return  # no one to draw it: the run stops at its next step (on_step)
+        self.msgs.put(("frame", self.k, {key: st[key] for key in self.KEYS}))
+
+    def close(self):
+        self.msgs.put(("fclose", self.k, None))
 
 
 class _Bars:
@@ -201,29 +321,27 @@ class _Bars:
             self.close(k)
 
 
-def _work(k, scene_path, cfg, method, out_dir, renderer_name, fp, fast_math, threads, msgs, stop, parent):
+def _work(k, scene_path, cfg, method, out_dir, frames_on, fp, fast_math, threads, msgs, stop, slots, parent):
     """Worker k: run `method` and send ("progress", k, t, steps) now and then and one last message:
     ("done", k, result), ("error", k, TisphError) or ("crash", k, traceback text, exception name)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # a terminal's Ctrl-C: this process's parent decides
     sink = None
     try:
         from .. import backend
-        from ..reports import run_reports
         from ..scene import load_scene
         from .run import run_method
         backend.init("cpu", fp, threads=threads, quiet=True, fast_math=fast_math)
         scene = load_scene(scene_path)
-        sink = run_reports.frame_sink(scene, cfg, out_dir, method, renderer_name)
+        sink = _ForwardSink(k, msgs, slots, stop, parent) if frames_on else None
         last = [0.0]
 
-        def on_step(sim):
-            now = time.monotonic()
-            if now - last[0] < PROGRESS_S:
-                return
-            last[0] = now
+        def on_step(sim):  # after every step: a stop is seen within one step (~2 us a call)
             if stop.is_set() or os.getppid() != parent:
                 raise KeyboardInterrupt  # ends the run as an interrupt does (run_method records it)
-            msgs.put(("progress", k, float(sim.t), int(sim.steps)))
+            now = time.monotonic()
+            if now - last[0] >= PROGRESS_S:
+                last[0] = now
+                msgs.put(("progress", k, float(sim.t), int(sim.steps)))
 
         try:
             res = run_method(scene, cfg, method, out_dir, frame_sink=sink, progress=False, on_step=on_step)
@@ -231,7 +349,7 @@ def _work(k, scene_path, cfg, method, out_dir, renderer_name, fp, fast_math, thr
             if sink is not None:
                 sink.close()
         res.pop("sim", None)
-        res["stills"] = sink.stills if sink is not None else {}
+        res["stills"] = {}  # the command's process adds its stills (it drew them)
         msgs.put(("done", k, res))
     except KeyboardInterrupt:
         msgs.put(("stopped", k))
