@@ -120,3 +120,16 @@ def test_ctrl_c_stops_every_worker_and_closes_their_mp4s(tmp_path, to_group):
                 assert probe(mp4)[0] >= 1, (method, field)
     assert not (out / "riemann" / "snapshot_0049.npz").exists()
     assert no_partial_files(out)
+
+
+def test_jobs_that_cannot_apply_are_a_note_not_a_silent_change(tmp_path):
+    # Given --jobs 2 with --live (the window shows the runs of this process) and no display
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    res = subprocess.run([sys.executable, "-m", "tisph", IMPLOSION, "--methods", "riemann", "classic", "--n", "11",
+                          "--t-end", "0.01", "--frames", "1", "--renderer", "none", "--live", "--jobs", "2",
+                          "--out", str(tmp_path)], capture_output=True, text=True, timeout=300, cwd=ROOT, env=env)
+    # Then both methods run, one after another, and a note says why
+    assert res.returncode == 0, res.stderr
+    assert "--jobs 2: the methods run one after another (--live" in res.stderr
+    assert "side by side (" not in res.stderr
+    assert (tmp_path / "riemann" / "snapshot_0000.npz").is_file() and (tmp_path / "classic" / "snapshot_0000.npz").is_file()

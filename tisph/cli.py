@@ -192,6 +192,10 @@ def _main(args):
     from .output.side_by_side import plan
     side = plan(args.jobs, methods, args.arch, len(initial.m), args.threads, live=args.live,
                 restart=snapshot is not None)
+    if side is None and args.jobs is not None and args.jobs > 1 and len(methods) > 1:
+        why = ("side by side runs on the CPU backend only" if args.arch != "cpu" else
+               "--live shows the runs in this process" if args.live else "one method")
+        note(f"--jobs {args.jobs}: the methods run one after another ({why})")
     out_dir = prepare_out(args.out or Path("renders") / scene.name, methods, args.out is not None)
     worker = None
     if renderer_name != "none" and not args.frames_in_process and side is None:

@@ -7,7 +7,7 @@ the whole job (stepping classic + riemann + riemann-paper 64 s against 83 s: the
 each other, and a VM's cores do not run in lockstep; a pass's time varies 2-3x from step to step on two
 threads, not on one), while two one-thread processes side by side each keep 95 % of their speed alone.
 So here each method gets max(1, threads // methods) threads (`threads`: --threads or every usable core), and
-the work of three methods fills two cores (docs/performance.md, "Methods side by side").
+the work of three methods fills two cores (docs/performance.md §2f: the main job 82 -> 57.5-59 s).
 
 The results are the same bits as one after another: every pass gathers each particle's own neighbours in a
 fixed order, the reductions are minima or integer sums, and a run's sums do not depend on the thread count
@@ -17,8 +17,8 @@ process, with the run's precision and fast-math), runs `output.run.run_method` a
 its frames' states and its result (the Simulation stays in the worker). This process draws every method's
 frames (frames.FrameSink on its own one-thread Taichi runtime, started only for that, with the run's precision
 and fast-math, as the frame worker of output/frame_worker.py does): one matplotlib and one interpolator for the
-command instead of one per worker (2026-12-24, the main job: 66 -> 62 s with the frames drawn in each worker,
-xx s drawn here). A worker waits before sending a frame while SLOTS frames of all workers wait to be drawn, so
+command instead of one per worker (2026-12-24, the main job: 62 s with the frames drawn in each worker, 57.5-59
+s drawn here; docs/performance.md §2f). A worker waits before sending a frame while SLOTS frames of all workers wait to be drawn, so
 memory stays flat.
 
 What a user sees is what a run one after another gives: one progress bar per method (on a terminal), a line
@@ -118,7 +118,8 @@ def run_side_by_side(scene, cfg_of, methods, out_dir, *, renderer_name, fp, fast
             msg[2]["stills"] = frames.stills(k)
             results[k] = msg[2]
             if announce is not None:
-                announce(msg[2])
+                with bars.writing():
+                    announce(msg[2])
         elif kind == "error" and error is None:
             error = msg[2]
         elif kind == "crash" and error is None:
@@ -304,6 +305,14 @@ class _Bars:
                                 position=k, mininterval=0.5,
                                 bar_format="{desc}: {percentage:3.0f}%|{bar}| t={n:.4g}/{total:.4g} "
                                            "[{elapsed}<{remaining}{postfix}]")
+
+    def writing(self):
+        """A context in which lines printed to stderr do not overwrite the bars (tqdm clears and redraws them)."""
+        import contextlib
+        if not self.bars:
+            return contextlib.nullcontext()
+        from tqdm import tqdm
+        return tqdm.external_write_mode(file=sys.stderr)
 
     def update(self, k, t, steps):
         bar = self.bars.get(k)
