@@ -76,8 +76,9 @@ def plan(jobs, methods, arch, n_particles, threads, *, live=False, restart=False
 def run_side_by_side(scene, cfg_of, methods, out_dir, *, renderer_name, fp, fast_math, workers, threads,
                      progress=True, announce=None):
     """Run `methods` (`cfg_of(method)`: the config of each) in worker processes of `threads` threads each,
-    at most `workers` at a time, started in the order given; `fp`, `fast_math`: backend.init's. Returns the result dicts of run_method in the order of
-    `methods` (without "sim"; "stills" from each method's frames). `announce(res)` is called as each ends."""
+    at most `workers` at a time, started in the order given (`fp`, `fast_math`: backend.init's). Returns the
+    result dicts of run_method in the order of `methods` (without "sim"; "stills" from each method's frames).
+    `announce(res)` is called as each ends."""
     import multiprocessing as mp
     ctx = mp.get_context("spawn")
     msgs, stop = ctx.Queue(), ctx.Event()
@@ -125,6 +126,8 @@ def run_side_by_side(scene, cfg_of, methods, out_dir, *, renderer_name, fp, fast
         elif kind == "crash" and error is None:
             print(msg[2], file=sys.stderr, end="")
             error = TisphError(f"{methods[k]}: its worker process raised {msg[3]} (traceback above)")
+        elif kind == "stopped" and error is None:  # asked to stop (an interrupt here), or it lost this process
+            error = TisphError(f"{methods[k]}: its run stopped before its end; the outputs it wrote are kept")
         if error is not None:
             stop.set()
 
