@@ -115,3 +115,16 @@ def test_study_runs_end_to_end(tmp_path, capsys):
     assert res["orders"]["riemann"]["fitted"] is not None
     assert "| riemann | 12 | 144 |" in (tmp_path / "results.md").read_text()
     assert "fitted order" in capsys.readouterr().out
+
+
+def test_study_side_by_side_gives_the_same_rows(tmp_path, capsys):
+    """--jobs 2: the same runs at once, one process each (isolated.launch_all), the same results in task order."""
+    import json
+    from tisph.studies.gresho_order import main
+    args = ["--n", "8", "12", "--methods", "riemann", "classic", "--t-end", "0.01"]
+    assert main(args + ["--out", str(tmp_path / "one")]) == 0
+    assert main(args + ["--jobs", "2", "--out", str(tmp_path / "two")]) == 0
+    one, two = (json.loads((tmp_path / k / "results.json").read_text())["runs"] for k in ("one", "two"))
+    assert [(r["method"], r["n"]) for r in two] == [("riemann", 8), ("riemann", 12), ("classic", 8), ("classic", 12)]
+    for a, b in zip(one, two):  # each run's numbers do not depend on what runs beside it, nor on its threads
+        assert (a["L1_vphi"], a["steps"]) == (b["L1_vphi"], b["steps"]) and (a["jobs"], b["jobs"]) == (1, 2)

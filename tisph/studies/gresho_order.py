@@ -133,6 +133,8 @@ def main(argv=None):
     ap.add_argument("--threads", type=int, default=None, help="CPU threads per run (Taichi's default: all)")
     ap.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE", help="scene overrides (e.g. h_factor=1.5)")
     ap.add_argument("--timeout", type=float, default=7200.0, help="seconds per run")
+    ap.add_argument("--jobs", type=int, default=1, help="runs at once, each in its own process, the cores shared "
+                    "(default 1: one after another; their wall times are then each a share of the machine)")
     ap.add_argument("--worker", help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
     if a.worker:
@@ -146,15 +148,19 @@ def main(argv=None):
     out.mkdir(parents=True, exist_ok=True)
     if not (out / ".gitignore").exists():  # run outputs stay untracked wherever --out points
         (out / ".gitignore").write_text("*\n")
-    started, t_start, rows = time.strftime("%Y-%m-%d %H:%M:%S"), time.perf_counter(), []
-    for method in a.methods:
-        for n in sorted(set(a.n)):
-            task = dict(method=method, n=n, t_end=a.t_end, arch=a.arch, fp=a.fp, threads=a.threads, sets=sets)
-            row = launch(task, a.timeout)
-            rows.append(row)
-            msg = (f"L1(v_phi) = {row['L1_vphi']:.4g}, {row['steps']} steps, {row['wall_s']:.1f} s"
-                   if row["status"] == "completed" else f"{row['status']}: {row.get('failure')}")
-            print(f"gresho {method:>14s} n = {n:4d}: {msg}", file=sys.stderr, flush=True)
+    if a.jobs < 1:
+        ap.error("--jobs >= 1")
+    started, t_start = time.strftime("%Y-%m-%d %H:%M:%S"), time.perf_counter()
+    tasks = [dict(method=method, n=n, t_end=a.t_end, arch=a.arch, fp=a.fp, threads=a.threads, sets=sets)
+             for method in a.methods for n in sorted(set(a.n))]
+    done = {}
+    for k, row in isolated.launch_all("tisph.studies.gresho_order", TAG, tasks, a.timeout, a.jobs):
+        row["jobs"] = a.jobs  # > 1: the wall time is that of a run sharing the machine
+        done[k] = row
+        msg = (f"L1(v_phi) = {row['L1_vphi']:.4g}, {row['steps']} steps, {row['wall_s']:.1f} s"
+               if row["status"] == "completed" else f"{row['status']}: {row.get('failure')}")
+        print(f"gresho {tasks[k]['method']:>14s} n = {tasks[k]['n']:4d}: {msg}", file=sys.stderr, flush=True)
+    rows = [done[i] for i in sorted(done)]
     fits = orders(rows)
     from ..output.writers import git_revision, package_versions, write_json
     command = "python -m tisph.studies.gresho_order " + " ".join(sys.argv[1:] if argv is None else argv)

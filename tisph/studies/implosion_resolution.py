@@ -223,6 +223,8 @@ def main(argv=None):
     ap.add_argument("--arch", default="cpu", choices=("cpu", "vulkan", "cuda"))
     ap.add_argument("--fp", default="f64", choices=("f64", "f32"))
     ap.add_argument("--threads", type=int, default=None)
+    ap.add_argument("--jobs", type=int, default=1, help="runs at once, each in its own process, the cores shared "
+                    "(default 1: one after another; their wall times are then each a share of the machine)")
     ap.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE", help="scene overrides (kernel=gaussian)")
     ap.add_argument("--timeout", type=float, default=14400.0, help="seconds per run")
     ap.add_argument("--report", action="store_true", help="only rebuild the table and chart from results.json")
@@ -243,20 +245,28 @@ def main(argv=None):
         if any(len(s) != 2 for s in sets) or any(n < 3 for n in a.n) or a.t_end <= 0 or a.every <= 0:
             ap.error("--n >= 3, --t-end > 0, --every > 0, --set KEY=VALUE")
         short = sorted((int(s.split(":")[0]), float(s.split(":")[1])) for s in a.short)
-        started, rows = time.strftime("%Y-%m-%d %H:%M:%S"), []
+        if a.jobs < 1:
+            ap.error("--jobs >= 1")
+        started, tasks = time.strftime("%Y-%m-%d %H:%M:%S"), []
         for n in sorted(set(a.n)):
             t_end = min([t for m, t in short if n >= m] + [a.t_end])
             for method in a.methods:
-                task = dict(method=method, n=n, t_end=t_end, every=a.every, arch=a.arch, fp=a.fp,
-                            threads=a.threads, sets=sets, fields=str(out / f"fields_{method}_{n}.npz"))
-                row = launch(task, a.timeout)
-                rows.append(row)
-                msg = (f"closest {row['closest_min']:.3f} dx, symmetry {row['symmetry_max']:.1e}, "
-                       f"{row['steps']} steps, {row['wall_s']:.1f} s" if row["status"] != "error"
-                       else f"error: {row.get('failure')}")
-                print(f"implosion {method:>14s} n = {n:4d} to t = {t_end:g}: {msg}", file=sys.stderr, flush=True)
-                from ..output.writers import write_json
-                write_json(out / "results.json", dict(command=command.strip(), started=started, runs=rows))
+                tasks.append(dict(method=method, n=n, t_end=t_end, every=a.every, arch=a.arch, fp=a.fp,
+                                  threads=a.threads, sets=sets, fields=str(out / f"fields_{method}_{n}.npz")))
+        done = {}
+        from ..output.writers import write_json
+        for k, row in isolated.launch_all("tisph.studies.implosion_resolution", TAG, tasks, a.timeout, a.jobs):
+            row["jobs"] = a.jobs  # > 1: the wall time is that of a run sharing the machine
+            done[k] = row
+            rows = [done[i] for i in sorted(done)]
+            task = tasks[k]
+            msg = (f"closest {row['closest_min']:.3f} dx, symmetry {row['symmetry_max']:.1e}, "
+                   f"{row['steps']} steps, {row['wall_s']:.1f} s" if row["status"] != "error"
+                   else f"error: {row.get('failure')}")
+            print(f"implosion {task['method']:>14s} n = {task['n']:4d} to t = {task['t_end']:g}: {msg}",
+                  file=sys.stderr, flush=True)
+            write_json(out / "results.json", dict(command=command.strip(), started=started, runs=rows))
+        rows = [done[i] for i in sorted(done)]
     conv = convergence(rows, out)
     from ..output.writers import git_revision, package_versions, write_json
     write_json(out / "results.json", dict(command=command.strip(), started=started, versions=package_versions(),
