@@ -133,3 +133,16 @@ def test_jobs_that_cannot_apply_are_a_note_not_a_silent_change(tmp_path):
     assert "--jobs 2: the methods run one after another (--live" in res.stderr
     assert "side by side (" not in res.stderr
     assert (tmp_path / "riemann" / "snapshot_0000.npz").is_file() and (tmp_path / "classic" / "snapshot_0000.npz").is_file()
+
+
+def test_an_output_error_in_a_worker_is_one_line_and_keeps_the_outputs(tmp_path):
+    # Given a side-by-side run in which riemann cannot write its second snapshot (a directory holds its name)
+    (tmp_path / "riemann" / "snapshot_0001.npz").mkdir(parents=True)
+    res = tisph(IMPLOSION, "--methods", "riemann", "classic", "--n", "21", "--t-end", "0.05", "--frames", "5",
+                "--set", "res=32", "stills=", "--jobs", "2", "--quiet", "--out", tmp_path)
+    # Then the command ends with exit 1 and the error's one line, riemann's first snapshot whole, no partial file
+    assert res.returncode == 1 and "Traceback" not in res.stderr, res.stderr
+    last = res.stderr.strip().splitlines()[-1]
+    assert "cannot write snapshot" in last and "snapshot_0001.npz" in last and "kept" in last
+    assert float(np.load(tmp_path / "riemann" / "snapshot_0000.npz")["t"]) == pytest.approx(0.01)  # its first output
+    assert no_partial_files(tmp_path)
