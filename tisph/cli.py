@@ -254,9 +254,8 @@ def _run(args, scene, cfg, methods, snapshot, renderer_name, past, off, out_dir,
         results = run_side_by_side(scene, lambda m: dataclasses.replace(cfg, method=m), methods, out_dir,
                                    renderer_name=renderer_name, fp=info["fp"], fast_math=fast_math_for(cfg.sums),
                                    workers=side[0], threads=side[1], progress=not args.quiet, announce=announce)
-        methods = []  # run above
     try:
-        for method in methods:
+        for method in (methods if side is None else []):  # side by side: they ran above
             mcfg = dataclasses.replace(cfg, method=method)
             if worker is not None:
                 sink = worker.sink(mcfg, out_dir, method, renderer_name)
