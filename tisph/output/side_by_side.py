@@ -18,8 +18,8 @@ its frames' states and its result (the Simulation stays in the worker). This pro
 frames (frames.FrameSink on its own one-thread Taichi runtime, started only for that, with the run's precision
 and fast-math, as the frame worker of output/frame_worker.py does): one matplotlib and one interpolator for the
 command instead of one per worker (2026-12-24, the main job: 62 s with the frames drawn in each worker, 57.5-59
-s drawn here; docs/performance.md §2f). A worker waits before sending a frame while SLOTS frames of all workers wait to be drawn, so
-memory stays flat.
+s drawn here; docs/performance.md §2f). A worker waits before sending a frame while SLOTS x workers frames
+wait to be drawn, so memory stays flat. Ctrl-C is taken here between messages, never inside a frame's drawing.
 
 What a user sees is what a run one after another gives: one progress bar per method (on a terminal), a line
 per method as it ends, the same files, the same report. A physics failure stops its own method (its outputs
