@@ -77,6 +77,10 @@ def test_side_by_side_gives_the_bits_and_files_of_one_after_another(tmp_path):
     rows = {k: json.loads((tmp_path / k / "summary.json").read_text()) for k in ("seq", "par")}
     assert [(r["method"], r["steps"], r["energy_drift"]) for r in rows["seq"]] == \
            [(r["method"], r["steps"], r["energy_drift"]) for r in rows["par"]]
+    # the side-by-side runs say that their wall times were shares of the machine (summary and meta.json)
+    assert [r["side_by_side"] for r in rows["seq"]] == [None, None]
+    assert [r["side_by_side"]["workers"] for r in rows["par"]] == [2, 2]
+    assert json.loads((tmp_path / "par" / "riemann" / "meta.json").read_text())["side_by_side"]["workers"] == 2
     assert no_partial_files(tmp_path)
 
 

@@ -86,11 +86,14 @@ def _previous_meta(path):
     return (prev if isinstance(prev, list) else []) + [old]
 
 
-def run_method(scene, cfg, method, out_dir, *, frame_sink=None, restart=None, progress=True, on_step=None):
+def run_method(scene, cfg, method, out_dir, *, frame_sink=None, restart=None, progress=True, on_step=None,
+               side_by_side=None):
     """Run `method` on `scene` to cfg.t_end, writing under out_dir/method. Returns a result dict with the
     final state, timings, the diagnostics rows and `failure` (None or the SimulationFailure). `restart`: a
     snapshot path or a dict from `prepare_restart`. `on_step`: an optional callable(sim) called after every
-    step (the --live window)."""
+    step (the --live window). `side_by_side`: dict(workers, threads) when the run shares the machine with the
+    command's other methods (output/side_by_side.py), recorded in meta.json and the result: its wall time is
+    then a share of the machine."""
     from ..core.simulation import Simulation
     mdir = Path(out_dir) / method
     mdir.mkdir(parents=True, exist_ok=True)
@@ -110,7 +113,7 @@ def run_method(scene, cfg, method, out_dir, *, frame_sink=None, restart=None, pr
     restart_path = snap.get("_path") if snap is not None else None
     meta = dict(scene=scene.name, method=method, config=cfg.to_dict(), backend=backend.current(),
                 versions=package_versions(), git=git_revision(), restart=restart_path,
-                n_particles=sim.n)
+                n_particles=sim.n, side_by_side=side_by_side)
     if snap is not None and (mdir / "meta.json").is_file():
         meta["previous_runs"] = _previous_meta(mdir / "meta.json")
     write_json(mdir / "meta.json", meta)
@@ -179,7 +182,7 @@ def run_method(scene, cfg, method, out_dir, *, frame_sink=None, restart=None, pr
                n=sim.n, pairs_mean=mean_pairs, failure=failure, stopped=stopped, diagnostics=diag.rows,
                pairs_per_s=2.0 * mean_pairs * steps / wall if wall > 0 else float("nan"),
                particle_steps_per_s=sim.n * steps / wall if wall > 0 else float("nan"),
-               energy_drift=relative_change(first["energy"], diag.rows[-1]["energy"]))
+               energy_drift=relative_change(first["energy"], diag.rows[-1]["energy"]), side_by_side=side_by_side)
     meta.update(steps=sim.steps, t_final=sim.t, wall_s=wall, setup_s=t_setup,
                 failure=str(failure) if failure else None, stopped=stopped)
     write_json(mdir / "meta.json", meta)

@@ -92,7 +92,7 @@ def run_side_by_side(scene, cfg_of, methods, out_dir, *, renderer_name, fp, fast
         k, method = todo.pop(0)
         p = ctx.Process(target=_work, name=f"tisph-{method}",
                         args=(k, str(scene.path), cfg_of(method), method, str(out_dir), frames.on, fp, fast_math,
-                              threads, msgs, stop, slots, os.getpid()))
+                              dict(workers=workers, threads=threads), msgs, stop, slots, os.getpid()))
         p.start()
         procs[k] = p
 
@@ -333,7 +333,7 @@ class _Bars:
             self.close(k)
 
 
-def _work(k, scene_path, cfg, method, out_dir, frames_on, fp, fast_math, threads, msgs, stop, slots, parent):
+def _work(k, scene_path, cfg, method, out_dir, frames_on, fp, fast_math, share, msgs, stop, slots, parent):
     """Worker k: run `method` and send ("progress", k, t, steps) now and then and one last message:
     ("done", k, result), ("error", k, TisphError) or ("crash", k, traceback text, exception name)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # a terminal's Ctrl-C: this process's parent decides
@@ -342,7 +342,7 @@ def _work(k, scene_path, cfg, method, out_dir, frames_on, fp, fast_math, threads
         from .. import backend
         from ..scene import load_scene
         from .run import run_method
-        backend.init("cpu", fp, threads=threads, quiet=True, fast_math=fast_math)
+        backend.init("cpu", fp, threads=share["threads"], quiet=True, fast_math=fast_math)
         scene = load_scene(scene_path)
         sink = _ForwardSink(k, msgs, slots, stop, parent) if frames_on else None
         last = [0.0]
@@ -356,7 +356,8 @@ def _work(k, scene_path, cfg, method, out_dir, frames_on, fp, fast_math, threads
                 msgs.put(("progress", k, float(sim.t), int(sim.steps)))
 
         try:
-            res = run_method(scene, cfg, method, out_dir, frame_sink=sink, progress=False, on_step=on_step)
+            res = run_method(scene, cfg, method, out_dir, frame_sink=sink, progress=False, on_step=on_step,
+                             side_by_side=share)
         finally:
             if sink is not None:
                 sink.close()

@@ -42,7 +42,8 @@ def write_report(scene, cfg, results, out_dir, *, quiet=False):
                          mass_change=relative_change(d0["mass"], d1["mass"]),
                          energy_drift=r["energy_drift"], symmetry_error=d1.get("symmetry_error"),
                          min_p=min(row["min_p"] for row in r["diagnostics"]),
-                         failure=str(r["failure"]) if r["failure"] else ""))
+                         failure=str(r["failure"]) if r["failure"] else "",
+                         side_by_side=r.get("side_by_side")))  # dict(workers, threads): a shared wall time
     write_json(out_dir / "summary.json", rows)
     if not quiet:
         for row in rows:
