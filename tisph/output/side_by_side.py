@@ -7,7 +7,7 @@ the whole job (stepping classic + riemann + riemann-paper 64 s against 83 s: the
 each other, and a VM's cores do not run in lockstep; a pass's time varies 2-3x from step to step on two
 threads, not on one), while two one-thread processes side by side each keep 95 % of their speed alone.
 So here each method gets max(1, threads // methods) threads (`threads`: --threads or every usable core), and
-the work of three methods fills two cores (docs/performance.md §2f: the main job 82 -> 57.5-59 s).
+the work of three methods fills two cores (docs/performance.md §2f: the main job 82 -> 57.5-68 s, median 63).
 
 The results are the same bits as one after another: every pass gathers each particle's own neighbours in a
 fixed order, the reductions are minima or integer sums, and a run's sums do not depend on the thread count
