@@ -317,7 +317,8 @@ class CellGrid:
               si: ti.template(), acc: ti.template(), masked: ti.template(), pad: ti.template()):
         """The (2 reach + 1)^(dim-1) rows around cell c (their cells within the ball: `_ball_range`), row offsets
         an odometer (the last axis fastest). Each row's range of reals, then of ghosts, rounded up to `pad`
-        (> 1; see for_each_candidate) but not past the set's end (start[ncells])."""
+        (> 1; see for_each_candidate) but not past the set's end (start[ncells]); pad 0 (for_each_row) hands the
+        hook the row's range itself."""
         n = self.ncell[None]
         ncells = self._ncells() if ti.static(pad > 1) else 0
         x0 = ti.max(c[0] - reach, 0)

@@ -27,10 +27,9 @@ import threading
 import time
 
 from ..errors import TisphError
-from .frames import mp4_paths, restart_paths
+from .frames import STATE_KEYS, mp4_paths, restart_paths
 
 AHEAD = 2            # frames queued ahead of the worker at most; then the simulation waits (memory stays flat)
-STATE_KEYS = ("t", "x", "m", "rho", "h", "p")   # what a frame reads of the state
 STOP_WAIT_S = 120    # how long the end of a command waits for the worker to finish its frames and close its MP4s
 TICK_S = 0.25        # polling period while waiting for the worker (checks that it is alive)
 NICE = 10            # the worker's (and its ffmpeg's) scheduling niceness above the run's
@@ -304,17 +303,14 @@ def _serve(cmd, res, abort, parent):
         os.dup2(2, 1)  # stdout carries only the run's results: whatever the worker prints goes to stderr
     with contextlib.suppress(OSError, AttributeError):
         os.nice(NICE)  # the time steps first: the worker draws on what the run leaves of the cores
-    sinks, shared = {}, {}
+    sinks = {}
     try:
         from .. import backend
         backend.import_taichi(quiet=True)  # before sys.stderr is replaced (Taichi inspects the streams)
         from . import frames
         sys.stderr = _Relay(res)
 
-        def interp(key, n):  # one interpolator per key for the whole command (it grows for a larger n)
-            if key not in shared:
-                shared[key] = frames.make_interp(key, n)
-            return shared[key]
+        interp = frames.shared_interp()  # one interpolator per key for the whole command
         while True:
             msg = _next(cmd, parent)
             if msg is None or msg[0] == "stop":

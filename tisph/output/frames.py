@@ -90,11 +90,26 @@ def renderer_key(cfg, renderer_name):
     return (renderer_name, tuple(cfg.box_lo), tuple(cfg.box_hi), (frame, frame * 7 // 8))
 
 
+STATE_KEYS = ("t", "x", "m", "rho", "h", "p")   # what a frame reads of the state (what a worker sends)
+
+
 def make_interp(key, n):
     """An interpolator for `interp_key` sized for n particles (a later, larger n grows it in place)."""
     from ..render.grid import FieldInterpolator
     box_lo, box_hi, res, kernel = key
     return FieldInterpolator(box_lo, box_hi, res, kernel_name=kernel, n_max=n, fields=len(FIELDS))
+
+
+def shared_interp():
+    """A `make_interp` that keeps one interpolator per key for all the methods of a command (its kernels
+    compile once; it grows for a larger n): for the frame worker and the side-by-side frame host."""
+    shared = {}
+
+    def interp(key, n):
+        if key not in shared:
+            shared[key] = make_interp(key, n)
+        return shared[key]
+    return interp
 
 
 def make_frame_renderer(key):

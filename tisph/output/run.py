@@ -24,11 +24,14 @@ from .writers import (Diagnostics, check_snapshot, git_revision, load_snapshot, 
                       save_snapshot, write_json)
 
 
-def _progress(total, desc, enabled):
+def progress_bar(total, desc, enabled, position=0):
+    """A run's progress bar in simulated time on a terminal (line `position`: one per method side by side),
+    None elsewhere."""
     if not enabled or not sys.stderr.isatty():
         return None  # logs (CI, files) get the one-line summary per method instead
     from tqdm import tqdm
     return tqdm(total=total, desc=desc, unit="s(sim)", file=sys.stderr, leave=False, mininterval=0.5,
+                position=position,
                 bar_format="{desc}: {percentage:3.0f}%|{bar}| t={n:.4g}/{total:.4g} [{elapsed}<{remaining}{postfix}]")
 
 
@@ -122,7 +125,7 @@ def run_method(scene, cfg, method, out_dir, *, frame_sink=None, restart=None, pr
         frame_sink.start(method, restart_t=sim.t if snap is not None else None)
         if snap is None:
             frame_sink.frame(sim, method, st0)
-    bar = _progress(cfg.t_end, method, progress)
+    bar = progress_bar(cfg.t_end, method, progress)
     last = [time.perf_counter(), sim.steps]
 
     def step_hook(s):

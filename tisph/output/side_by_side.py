@@ -37,6 +37,7 @@ import time
 import traceback
 
 from ..errors import TisphError
+from .frames import STATE_KEYS
 
 MIN_PARTICLES = 2000   # auto mode: below this, a worker's start (~1.5 s: Python, Taichi, its runtime) is not
                        # repaid (the tests' tiny runs take a second or two a method)
@@ -96,6 +97,34 @@ def run_side_by_side(scene, cfg_of, methods, out_dir, *, renderer_name, fp, fast
         p.start()
         procs[k] = p
 
+    def ended(k):  # worker k has ended (its last message read, or none came)
+        procs.pop(k).join(timeout=10)
+        bars.close(k)
+        frames.close(k)
+
+    def poll():
+        """Handle one message, or after TICK_S without one, the workers that ended without a last message."""
+        nonlocal error
+        try:
+            handle(msgs.get(timeout=TICK_S))
+            return
+        except queue.Empty:
+            pass
+        for k, p in list(procs.items()):
+            if p.is_alive() or k not in procs:
+                continue
+            deadline = time.monotonic() + 2.0  # its last message may still be in the pipe
+            while k in procs and time.monotonic() < deadline:
+                try:
+                    handle(msgs.get(timeout=0.1))
+                except queue.Empty:
+                    pass
+            if k in procs:  # it ended without a word (killed, out of memory, a crash in Taichi)
+                ended(k)
+                error = error or TisphError(f"{methods[k]}: its worker process ended with exit code "
+                                            f"{p.exitcode} before its result; the outputs it wrote are kept")
+                stop.set()
+
     def handle(msg):
         nonlocal error
         kind, k = msg[0], msg[1]
@@ -112,9 +141,7 @@ def run_side_by_side(scene, cfg_of, methods, out_dir, *, renderer_name, fp, fast
                 if kind == "frame":
                     slots.release()
             return
-        procs.pop(k).join(timeout=10)
-        bars.close(k)
-        frames.close(k)
+        ended(k)
         if kind == "done":
             msg[2]["stills"] = frames.stills(k)
             results[k] = msg[2]
@@ -139,27 +166,19 @@ def run_side_by_side(scene, cfg_of, methods, out_dir, *, renderer_name, fp, fast
             start_next()
         while procs:
             sigint.check()
-            try:
-                handle(msgs.get(timeout=TICK_S))
-            except queue.Empty:
-                for k, p in list(procs.items()):
-                    if not p.is_alive() and k in procs:
-                        _drain(msgs, handle, procs, k)
-                        if k in procs:  # it ended without a word (killed, out of memory, a crash in Taichi)
-                            procs.pop(k)
-                            bars.close(k)
-                            if error is None:
-                                error = TisphError(f"{methods[k]}: its worker process ended with exit code "
-                                                   f"{p.exitcode} before its result; the outputs it wrote are kept")
-                            stop.set()
+            poll()
             if error is None:
                 while todo and len(procs) < workers:
                     start_next()
             else:
                 todo.clear()
     except KeyboardInterrupt:
+        # every worker ends its run and closes its files; the frames already sent are drawn (at most SLOTS a
+        # worker); a second Ctrl-C stops waiting
         stop.set()
-        _wait_for(procs, msgs, handle, sigint)  # the frames already sent are drawn (at most SLOTS a worker)
+        deadline = time.monotonic() + STOP_WAIT_S
+        while procs and time.monotonic() < deadline and sigint.count < 2:
+            poll()
         raise
     finally:
         sigint.restore()
@@ -172,30 +191,6 @@ def run_side_by_side(scene, cfg_of, methods, out_dir, *, renderer_name, fp, fast
     if error is not None:
         raise error
     return results
-
-
-def _drain(msgs, handle, procs, k):
-    """Read what worker k sent before it ended (its last message may still be in the pipe)."""
-    deadline = time.monotonic() + 2.0
-    while k in procs and time.monotonic() < deadline:
-        try:
-            handle(msgs.get(timeout=0.1))
-        except queue.Empty:
-            pass
-
-
-def _wait_for(procs, msgs, handle, sigint):
-    """After a stop: let every worker end its run and close its files (their messages are read meanwhile);
-    a second Ctrl-C stops waiting."""
-    deadline = time.monotonic() + STOP_WAIT_S
-    while procs and time.monotonic() < deadline and sigint.count < 2:
-        try:
-            handle(msgs.get(timeout=TICK_S))
-        except queue.Empty:
-            for k, p in list(procs.items()):
-                if not p.is_alive():
-                    _drain(msgs, handle, procs, k)
-                    procs.pop(k, None)
 
 
 class _DeferredInterrupt:
@@ -228,24 +223,17 @@ class _FrameHost:
     3D scene, or renderer none)."""
 
     def __init__(self, scene, cfg_of, methods, out_dir, renderer_name, fp, fast_math):
-        self.scene, self.cfg_of, self.methods, self.out_dir = scene, cfg_of, methods, out_dir
-        self.renderer_name = renderer_name
+        self.methods = methods
         self.on = renderer_name != "none" and cfg_of(methods[0]).dim == 2
-        self.sinks, self._stills, self._interps = {}, {}, {}
+        self.sinks, self._stills = {}, {}
         if self.on:
             from .. import backend
-            from .frames import FrameSink
+            from .frames import FrameSink, shared_interp
             backend.init("cpu", fp, threads=1, quiet=True, fast_math=fast_math)
             # made now (matplotlib's import and figures) while the workers start, not at their first frame
+            interp = shared_interp()
             for k, method in enumerate(methods):
-                self.sinks[k] = FrameSink(scene, cfg_of(method), out_dir, method, renderer_name,
-                                          make_interp=self._interp)
-
-    def _interp(self, key, n):  # one interpolator for the command (it grows for a larger n)
-        from . import frames
-        if key not in self._interps:
-            self._interps[key] = frames.make_interp(key, n)
-        return self._interps[key]
+                self.sinks[k] = FrameSink(scene, cfg_of(method), out_dir, method, renderer_name, make_interp=interp)
 
     def handle(self, kind, k, arg):
         if kind == "fclose":
@@ -274,7 +262,6 @@ class _FrameHost:
 class _ForwardSink:
     """A worker's frame sink (the interface run_method uses: start, frame, close, stills): it sends each
     frame's state to the command's process, which draws it (_FrameHost)."""
-    KEYS = ("t", "x", "m", "rho", "h", "p")  # what a frame reads of the state
 
     def __init__(self, k, msgs, slots, stop, parent):
         self.k, self.msgs, self.slots, self.stop, self.parent = k, msgs, slots, stop, parent
@@ -288,7 +275,7 @@ class _ForwardSink:
         while not self.slots.acquire(timeout=TICK_S):  # the drawing lags: wait (memory stays flat)
             if self.stop.is_set() or os.getppid() != self.parent:
                 return  # no one to draw it: the run stops at its next step (on_step)
-        self.msgs.put(("frame", self.k, {key: st[key] for key in self.KEYS}))
+        self.msgs.put(("frame", self.k, {key: st[key] for key in STATE_KEYS}))
 
     def close(self):
         self.msgs.put(("fclose", self.k, None))
@@ -298,16 +285,10 @@ class _Bars:
     """One progress bar per method on a terminal (tqdm, one line each), none elsewhere."""
 
     def __init__(self, methods, t_end, enabled):
-        self.bars = {}
-        if not enabled or not sys.stderr.isatty():
-            return
-        from tqdm import tqdm
+        from .run import progress_bar
         width = max(len(m) for m in methods)
-        for k, m in enumerate(methods):
-            self.bars[k] = tqdm(total=t_end, desc=m.ljust(width), unit="s(sim)", file=sys.stderr, leave=False,
-                                position=k, mininterval=0.5,
-                                bar_format="{desc}: {percentage:3.0f}%|{bar}| t={n:.4g}/{total:.4g} "
-                                           "[{elapsed}<{remaining}{postfix}]")
+        bars = {k: progress_bar(t_end, m.ljust(width), enabled, position=k) for k, m in enumerate(methods)}
+        self.bars = {k: b for k, b in bars.items() if b is not None}
 
     def writing(self):
         """A context in which lines printed to stderr do not overwrite the bars (tqdm clears and redraws them)."""
