@@ -205,7 +205,8 @@ def padded_and_unpadded_states(h_mode, steps=3):
     from tisph.core.simulation import Simulation
     from support import random_box_state
     pads = dict(density=8, gradient=16, force=16)
-    out, saved = {}, tuning.PADS
+    out, saved, compact = {}, tuning.PADS, tuning.COMPACT
+    tuning.COMPACT = False  # the candidate rows (for_each_candidate), where the padding applies
     try:
         for pad in (True, False):
             tuning.PADS = pads if pad else dict(density=1, gradient=1, force=1)
@@ -217,7 +218,7 @@ def padded_and_unpadded_states(h_mode, steps=3):
                 sim.step(sim.dt)
             out[pad] = sim.state()
     finally:
-        tuning.PADS = saved
+        tuning.PADS, tuning.COMPACT = saved, compact
     return out
 
 
@@ -239,6 +240,56 @@ def test_padding_lanes_change_no_bit(fp, h_mode):
     assert proc.returncode == 0, proc.stderr
     # Then every field is equal bit for bit: a padding lane's terms are exact zeros (the kernel and its gradient
     # are 0 that far, the support test skips it) and exact sums do not depend on how many zeros they add.
+    assert proc.stdout.strip().splitlines()[-1] == "differ", proc.stdout
+
+
+def collected_and_candidate_states(dim, h_mode, steps=3):
+    """(CPU, exact sums; called in a subprocess after backend.init) a walled random riemann-muscl run (density,
+    gradient and force passes) stepped `steps` times three ways: the pairs collected first with the default
+    buffer (CellGrid.for_each_pair), collected with a buffer of 3 (emptied and refilled many times per
+    particle), and the branch-free candidate rows (for_each_candidate): {name: state}."""
+    import dataclasses
+    from tisph.core import tuning
+    from tisph.core.neighbours import CellGrid
+    from tisph.core.simulation import Simulation
+    from support import random_box_state
+    out, compact, size = {}, tuning.COMPACT, CellGrid.PAIR_BUFFER
+    try:
+        for name, on, buf in (("collected", True, size), ("buffer 3", True, 3), ("rows", False, size)):
+            tuning.COMPACT, CellGrid.PAIR_BUFFER = on, buf
+            cfg, state = random_box_state(dim, {1: 200, 2: 16, 3: 7}[dim], seed=11, walls=True, h_spread=0.2,
+                                          method="riemann-muscl")
+            sim = Simulation(dataclasses.replace(cfg, sums="exact", h_mode=h_mode), state)
+            assert sim.passes.compact == sim.gradients.compact == on
+            for _ in range(steps):
+                sim.step(sim.dt)
+            out[name] = sim.state()
+    finally:
+        tuning.COMPACT, CellGrid.PAIR_BUFFER = compact, size
+    return out
+
+
+@pytest.mark.parametrize("dim,fp,h_mode", [(2, "f64", "constant"), (2, "f64", "adaptive"), (2, "f32", "constant"),
+                                           (1, "f64", "adaptive"), (3, "f64", "constant")])
+def test_collecting_the_pairs_first_changes_no_bit(dim, fp, h_mode):
+    # Given a walled random state with riemann-muscl and exact sums on the CPU (1D, 2D or 3D; f64 or f32;
+    # constant or adaptive h), stepped 3 times with the pairs inside the support collected into a buffer before
+    # the pair hooks run (the CPU's path), with a buffer of only 3 (so the walk stops and resumes every third
+    # pair), and with the hooks run on every candidate of the rows, in a process with IEEE arithmetic,
+    import subprocess
+    import sys
+    from pathlib import Path
+    tests = Path(__file__).parent
+    script = (f"import numpy as np; from tisph import backend; backend.init('cpu', '{fp}', fast_math=False, "
+              f"quiet=True); from test_neighbours import collected_and_candidate_states as f; "
+              f"out = f({dim}, '{h_mode}'); "
+              "print(*[(name, k) for name in ('buffer 3', 'rows') for k in ('x', 'v', 'u', 'rho', 'h', 'a', 'du') "
+              "if not np.array_equal(out['collected'][k], out[name][k])], 'differ')")
+    proc = subprocess.run([sys.executable, "-c", script], cwd=tests, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    # Then every field is equal bit for bit in the three: the collection keeps every candidate the kernel does
+    # not zero (its test is a hair wider than the support), nothing is capped by the buffer, and exact sums do
+    # not depend on the order or on the zeros left out.
     assert proc.stdout.strip().splitlines()[-1] == "differ", proc.stdout
 
 

@@ -191,9 +191,11 @@ def skip_and_full_states(steps=4):
     a runtime with IEEE arithmetic (fast-math off), as exact sums run: with fast-math the two compiled
     variants of the pass may contract or reassociate differently (measured 2e-16 apart in v)."""
     import dataclasses
+    from tisph.core import tuning
     from tisph.physics.methods.riemann_muscl import RiemannMUSCL
     from support import random_box_state
-    out, kept = {}, RiemannMUSCL.heavy_pair
+    out, kept, compact = {}, RiemannMUSCL.heavy_pair, tuning.COMPACT
+    tuning.COMPACT = False  # the candidate rows (for_each_candidate), where the skip applies
     try:
         for skip in (True, False):
             RiemannMUSCL.heavy_pair = skip
@@ -203,7 +205,7 @@ def skip_and_full_states(steps=4):
                 sim.step(sim.dt)
             out[skip] = sim.state()
     finally:
-        RiemannMUSCL.heavy_pair = kept
+        RiemannMUSCL.heavy_pair, tuning.COMPACT = kept, compact
     return out
 
 

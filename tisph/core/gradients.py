@@ -18,7 +18,7 @@ Gather only (docs/design.md rule 8): no atomics on floats, bitwise deterministic
 """
 import taichi as ti
 
-from .tuning import lane_pad
+from .tuning import compact_pairs, lane_pad
 from .passes import may_interact, pair_h
 from .sums import PairSums
 
@@ -33,6 +33,7 @@ class GradientPass:
         self.uniform_h = bool(uniform_h)  # one h for every particle and the whole run (passes.pair_h)
         self.serial = bool(serial)  # a very small pair count on the CPU: serial (core/loops.py)
         self.pad = lane_pad(grid, "gradient", exact_sums)  # candidate rows padded to the vector width (core/tuning.py)
+        self.compact = compact_pairs()  # the CPU: the pairs collected first, the sums run over them (for_each_pair)
         vec = ti.types.vector(dim, float)
         self.view = ti.types.struct(x=vec, v=vec, rho=float, p=float, h=float)
         # M is symmetric: its upper triangle, (a, b) with a <= b, summed (3 of 4 sums in 2D, 6 of 9 in 3D)
@@ -51,6 +52,17 @@ class GradientPass:
                 self._terms(si, src, j, x_ij, r2, hbar, acc)
         else:
             self._terms(si, src, j, x_ij, r2, hbar, acc)
+
+    @ti.func
+    def _near(self, si: ti.template(), src: ti.template(), j):
+        """for_each_pair's test: j inside the support, a hair wide (passes.may_interact)."""
+        d = si.x - src.x[j]
+        return may_interact(self.kernel, d.dot(d), pair_h(si, src, j, self.uniform_h))
+
+    @ti.func
+    def _pair_hook(self, si: ti.template(), src: ti.template(), j, acc: ti.template()):
+        x_ij = si.x - src.x[j]
+        self._terms(si, src, j, x_ij, x_ij.dot(x_ij), pair_h(si, src, j, self.uniform_h), acc)
 
     @ti.func
     def _terms(self, si: ti.template(), src: ti.template(), j, x_ij, r2, hbar, acc: ti.template()):
@@ -87,7 +99,10 @@ class GradientPass:
         for i in range(reals.n):
             si = self.view(x=reals.x[i], v=reals.v[i], rho=reals.rho[i], p=reals.p[i], h=reals.h[i])
             acc = self.sums.zero()
-            self.grid.for_each_candidate(si.x, reals, ghosts, self._hook, si, acc, self.pad)
+            if ti.static(self.compact):
+                self.grid.for_each_pair(si.x, reals, ghosts, self._near, self._pair_hook, si, acc)
+            else:
+                self.grid.for_each_candidate(si.x, reals, ghosts, self._hook, si, acc, self.pad)
             m = self._symmetric(self.sums.value(acc, "m"))
             gv = self.sums.value(acc, "gv")
             gp = self.sums.value(acc, "gp")

@@ -13,11 +13,13 @@ radius reach cells around the particle touches) it calls `hook(si, src, j, acc)`
 both sets; `hook` does the distance test (branch-free) and accumulates into `acc`. The pair passes call
 `for_each_candidate`, the same loop whose rows may be padded to the CPU's vector block (core/tuning.lane_pad:
 on AVX-512 in f32 and f64 with adaptive h, on AVX2 the force and gradient loops; the hook gets a `valid` flag
-and takes the position from `candidate_x`).
+and takes the position from `candidate_x`). On the CPU the pair passes call `for_each_pair` instead: a cheap
+test walks the same rows and keeps the pairs inside the support in a small local buffer, and the costly hook then
+runs over the buffer, on about half the candidates and in one long loop (docs/performance.md §2g).
 
 Adaptive h (`variable_reach`, every dimension): the cells are sized for the smallest support and every cell has its
-own reach, an exact bound from the supports of the particles around it (`update_reach`, docs/performance.md
-§2a), so the candidates follow the local h instead of the largest h anywhere.
+own reach, an exact bound from the supports of the particles around it (core/reach.py, docs/performance.md §2a),
+so the candidates follow the local h instead of the largest h anywhere.
 """
 import math
 
@@ -25,10 +27,11 @@ import numpy as np
 import taichi as ti
 
 from . import tuning
+from .reach import VariableReach
 
 
 @ti.data_oriented
-class CellGrid:
+class CellGrid(VariableReach):
     REACH = 2  # cells per support radius: the search covers +-REACH cells per axis (see set_support)
 
     def __init__(self, box, n_real, max_cells, reach=None, variable_reach=False, serial=False):
@@ -173,86 +176,6 @@ class CellGrid:
             g.src[k] = g.src_tmp[k]
             g.flip[k] = g.flip_tmp[k]
 
-    # ------------------------------------------------------------------ variable reach (adaptive h)
-    def update_reach(self, reals, ghosts, n_ghosts, support):
-        """After binning (reals sorted, ghosts binned, their h filled): each cell's search reach, an exact bound
-        for the pairs of the passes. A pair interacts only if r < support * (h_i + h_j)/2, and two particles
-        whose cells are d cells apart along an axis are more than (d - 1) widths apart, so j must be found
-        from i's cell c if d <= ceil(support (h_i + h_j) / (2 width)) <= ceil((k(c) + k(c')) / 2), with own
-        reach k(c) = ceil(support * max h in c / width). Let D(c) = max of k(c') over the cells c' that have c
-        within k(c') cells (an exact max-dilation: each cell spreads its own k as far as k, axis by axis, the
-        value being its own radius). Then reach(c) = ceil((k(c) + D(c)) / 2) covers every pair: a c' with
-        k(c') <= k(c) needs at most k(c) <= reach(c); one with k(c') > k(c) needs at most k(c') cells, so c is
-        within k(c') of c', D(c) >= k(c'), and the need ceil((k(c) + k(c'))/2) <= reach(c). So a dense particle
-        next to dense ones searches few cells, one next to a large-h particle about half way to that one's
-        reach (docs/performance.md §2a). Integer work only, so runs stay bitwise deterministic; the candidate
-        set may be larger than the neighbours, never smaller. Serial (small N, core/loops.py): one launch."""
-        if self.serial:
-            self._reach_serial(reals, ghosts, n_ghosts, float(support))
-            return
-        self._own_reach(reals, ghosts, n_ghosts, float(support))
-        self._dilate()
-
-    @ti.kernel
-    def _reach_serial(self, reals: ti.template(), ghosts: ti.template(), n_ghosts: ti.i32, support: float):
-        self.reach_serial_loops(reals, ghosts, n_ghosts, support)
-
-    @ti.func
-    def reach_serial_loops(self, reals: ti.template(), ghosts: ti.template(), n_ghosts, support):
-        """update_reach in serial loops (one launch, or part of a fused step: core/fused_step.py)."""
-        self._own_reach_loop(reals, ghosts, n_ghosts, support)
-        self._dilate_loops()
-
-    @ti.kernel
-    def _own_reach(self, reals: ti.template(), ghosts: ti.template(), n_ghosts: ti.i32, support: float):
-        self._own_reach_loop(reals, ghosts, n_ghosts, support)
-
-    @ti.func
-    def _own_reach_loop(self, reals: ti.template(), ghosts: ti.template(), n_ghosts: ti.i32, support: float):
-        ncells = self._ncells()
-        scale = support * self.inv_width[None] * (1.0 + 1e-9)  # a hair up: ceil never rounds a reach down
-        ti.loop_config(serialize=self.serial)
-        for c in range(ncells):
-            hm = 0.0
-            for j in range(self.start[c], self.start[c + 1]):
-                hm = ti.max(hm, reals.h[j])
-            for j in range(self.gstart[c], self.gstart[c + 1]):
-                hm = ti.max(hm, ghosts.h[j])
-            self.cell_k[c] = ti.cast(ti.ceil(hm * scale), ti.i32)
-
-    @ti.kernel
-    def _dilate(self):
-        self._dilate_loops()
-
-    @ti.func
-    def _dilate_loops(self):
-        """reach_of = ceil((k + D) / 2), D the exact max-dilation of k with each cell's own k as its radius
-        (update_reach). Per axis, each non-zero cell spreads its value as far as the value (an integer atomic
-        max: the result does not depend on the order); after axis a a cell holds the largest k whose source
-        lies within k of it along the axes done so far, so the last axis gives D, exactly. Only non-zero cells
-        spread (Sod 1000: 45 -> 12 µs a step against every cell gathering)."""
-        ncells = self._ncells()
-        for a in ti.static(range(self.dim)):
-            fr = ti.static(self._stages[0 if a == 0 else 1 + (a - 1) % 2])
-            to = ti.static(self._stages[1 + a % 2])
-            ti.loop_config(serialize=self.serial)
-            for c in range(ncells):
-                to[c] = 0
-            ti.loop_config(serialize=self.serial)
-            for c in range(ncells):
-                m = fr[c]
-                if m > 0:
-                    cc = self.unflat(c)
-                    for d in range(ti.max(cc[a] - m, 0), ti.min(cc[a] + m, self.ncell[None][a] - 1) + 1):
-                        e = cc
-                        e[a] = d
-                        ti.atomic_max(to[self.flat(e)], m)
-        dil = ti.static(self._tmp[(self.dim - 1) % 2])
-        ti.loop_config(serialize=self.serial)
-        for c in range(ncells):
-            k = self.cell_k[c]
-            self.reach_of[c] = (k + ti.max(dil[c], k) + 1) // 2
-
     @ti.func
     def _ncells(self):
         ncells = 1
@@ -297,6 +220,76 @@ class CellGrid:
         """hook(si, src, s0, s1, acc) once per non-empty row of for_each_neighbour, [s0, s1) its contiguous index
         range in src: for a caller that walks the range itself (the pixel gather's lanes, render/grid.py)."""
         self._cells(xi, reals, ghosts, hook, si, acc, False, 0)
+
+    PAIR_BUFFER = 64  # candidates kept per set before for_each_pair runs its hook over them (any count is exact)
+
+    @ti.func
+    def for_each_pair(self, xi, reals: ti.template(), ghosts: ti.template(), near: ti.template(),
+                      hook: ti.template(), si: ti.template(), acc: ti.template()):
+        """hook(si, src, j, acc) for every candidate j of for_each_neighbour with near(si, src, j) True, in two
+        phases per set: the cheap test `near` walks the rows and keeps the indices that pass in a local buffer
+        of PAIR_BUFFER; when it is full, or the rows are done, the hook runs over the buffer, a loop of pairs
+        only. A costly hook thus runs on the pairs inside the support (about half of the candidates in 2D, docs/
+        performance.md §2g) in one long loop, where the branch-free row loop runs it on every candidate in rows
+        of ~18. Nothing is capped: a full buffer is emptied and the walk goes on where it stopped."""
+        c = self.cell_coords(xi)
+        if ti.static(self.variable_reach):
+            self._pairs(xi, c, self.reach_of[self.flat(c)], reals, ghosts, near, hook, si, acc)
+        else:
+            self._pairs(xi, c, ti.static(self.reach), reals, ghosts, near, hook, si, acc)
+
+    @ti.func
+    def _pairs(self, xi, c, reach, reals: ti.template(), ghosts: ti.template(), near: ti.template(),
+               hook: ti.template(), si: ti.template(), acc: ti.template()):
+        n = self.ncell[None]
+        x0 = ti.max(c[0] - reach, 0)
+        x1 = ti.min(c[0] + reach, n[0] - 1)
+        u = (xi - self.lo[None]) * self.inv_width[None]
+        rows = 1
+        for _ in ti.static(range(self.dim - 1)):
+            rows *= 2 * reach + 1
+        for src, start in ti.static(((reals, self.start), (ghosts, self.gstart))):
+            buf = ti.Vector.zero(ti.i32, ti.static(self.PAIR_BUFFER))
+            r, j, e = 0, 0, 0
+            more = True
+            while more:
+                k = 0
+                while k < ti.static(self.PAIR_BUFFER):
+                    if j < e:
+                        if near(si, src, j):
+                            buf[k] = j
+                            k += 1
+                        j += 1
+                    elif r < rows:
+                        j, e = self._row_range(u, c, reach, x0, x1, r, start)
+                        r += 1
+                    else:
+                        more = False
+                        break
+                for m in range(k):
+                    hook(si, src, buf[m], acc)
+
+    @ti.func
+    def _row_range(self, u, c, reach, x0, x1, r, start: ti.template()):
+        """[s0, s1): the index range, in the set whose cell starts are `start`, of row number r of the rows
+        around cell c (the last axis fastest, as in `_rows`); empty for a row outside the grid or the ball."""
+        n = self.ncell[None]
+        row = c
+        row[0] = 0
+        inside = True
+        rem = r
+        for e in ti.static(range(self.dim - 1)):
+            d = ti.static(self.dim - 1 - e)
+            row[d] = c[d] + rem % (2 * reach + 1) - reach
+            rem = rem // (2 * reach + 1)
+            if row[d] < 0 or row[d] >= n[d]:
+                inside = False
+        a0, a1 = self._ball_range(u, row, reach, x0, x1, n)
+        s0, s1 = 0, 0
+        if inside and a0 <= a1:
+            base = self.flat(row)
+            s0, s1 = start[base + a0], start[base + a1 + 1]
+        return s0, s1
 
     @ti.func
     def candidate_x(self, xi, src: ti.template(), j, valid):

@@ -10,7 +10,7 @@ import taichi as ti
 from ..backend import float_bits_int
 from ..physics import density as density_estimate
 from ..physics.conduction import conduction_du
-from .tuning import lane_pad, skip_beyond_support
+from .tuning import compact_pairs, lane_pad, skip_beyond_support
 from .sums import PairSums
 
 
@@ -60,6 +60,8 @@ class Passes:
         self.pad, self.force_pad = lane_pad(grid, "density", exact_sums), lane_pad(grid, "force", exact_sums)
         # a costly hook: test the support first, where that is faster (core/tuning.py)
         self.skip = skip_beyond_support(method)
+        # the CPU: the pairs inside the support collected first, the hooks run over them (for_each_pair)
+        self.compact = compact_pairs()
         # the neighbour sums (core/sums.py: float, or order-independent fixed point for exact_sums)
         self.rho_sum = PairSums(exact_sums, dict(rho=()))
         self.force_sum = PairSums(exact_sums, dict(a=(dim,), du=()), extra=dict(vsig=self.bits))
@@ -92,6 +94,10 @@ class Passes:
 
     # ------------------------------------------------------------------ density, eq. (1)
     @ti.func
+    def _density_pair_hook(self, si: ti.template(), src: ti.template(), j, acc: ti.template()):
+        self._density_hook(si, src, j, True, acc)
+
+    @ti.func
     def _density_hook(self, si: ti.template(), src: ti.template(), j, valid, acc: ti.template()):
         d = si.x - self.grid.candidate_x(si.x, src, j, valid)
         wgt = src.m[j]
@@ -112,7 +118,10 @@ class Passes:
         for i in range(reals.n):
             si = self.view(x=reals.x[i], h=reals.h[i])
             acc = self.rho_sum.zero()
-            self.grid.for_each_candidate(si.x, reals, ghosts, self._density_hook, si, acc, self.pad)
+            if ti.static(self.compact):
+                self.grid.for_each_pair(si.x, reals, ghosts, self._near, self._density_pair_hook, si, acc)
+            else:
+                self.grid.for_each_candidate(si.x, reals, ghosts, self._density_hook, si, acc, self.pad)
             rho = density_estimate.from_sum(self.energy_density, self.rho_sum.value(acc, "rho"), reals.u[i])
             p = self.eos.pressure(rho, reals.u[i])
             reals.rho[i] = rho
@@ -188,13 +197,26 @@ class Passes:
         self.force_loops(reals, ghosts)
 
     @ti.func
+    def _near(self, si: ti.template(), src: ti.template(), j):
+        """for_each_pair's test: j inside the support (a hair wide: no pair with W or F != 0 is dropped)."""
+        d = si.x - src.x[j]
+        return may_interact(self.kernel, d.dot(d), self.hbar(si, src, j))
+
+    @ti.func
+    def _force_pair_hook(self, si: ti.template(), src: ti.template(), j, acc: ti.template()):
+        self._force_terms(si, src, j, src.x[j], acc)
+
+    @ti.func
     def force_loops(self, reals: ti.template(), ghosts: ti.template()):
         self.force_sum.reset()
         ti.loop_config(serialize=self.serial)
         for i in range(reals.n):
             si = self.load(reals, i)
             acc = self.force_sum.zero()
-            self.grid.for_each_candidate(si.x, reals, ghosts, self._force_hook, si, acc, self.force_pad)
+            if ti.static(self.compact):
+                self.grid.for_each_pair(si.x, reals, ghosts, self._near, self._force_pair_hook, si, acc)
+            else:
+                self.grid.for_each_candidate(si.x, reals, ghosts, self._force_hook, si, acc, self.force_pad)
             reals.a[i] = self.force_sum.value(acc, "a")
             reals.du[i] = self.force_sum.value(acc, "du")
             reals.vsig[i] = ti.bit_cast(acc.vsig, float)
