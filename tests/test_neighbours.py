@@ -260,7 +260,7 @@ def collected_and_candidate_states(dim, h_mode, steps=3):
             cfg, state = random_box_state(dim, {1: 200, 2: 16, 3: 7}[dim], seed=11, walls=True, h_spread=0.2,
                                           method="riemann-muscl")
             sim = Simulation(dataclasses.replace(cfg, sums="exact", h_mode=h_mode), state)
-            assert sim.passes.compact == sim.gradients.compact == on
+            assert sim.passes.compact == sim.gradients.compact == on  # forced, whatever N
             for _ in range(steps):
                 sim.step(sim.dt)
             out[name] = sim.state()

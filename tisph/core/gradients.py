@@ -18,7 +18,7 @@ Gather only (docs/design.md rule 8): no atomics on floats, bitwise deterministic
 """
 import taichi as ti
 
-from .tuning import compact_pairs, lane_pad
+from .tuning import lane_pad
 from .passes import may_interact, pair_h
 from .sums import PairSums
 
@@ -26,14 +26,14 @@ from .sums import PairSums
 @ti.data_oriented
 class GradientPass:
     def __init__(self, *, dim, kernel, grid, exact_sums=False, serial=False, uniform_h=False,
-                 skip_beyond_support=False):
+                 skip_beyond_support=False, compact=False):
         self.dim, self.kernel, self.grid = dim, kernel, grid
         # True: test the support before the twelve sums (core/tuning.skip_beyond_support); False: branch-free
         self.skip = bool(skip_beyond_support)
         self.uniform_h = bool(uniform_h)  # one h for every particle and the whole run (passes.pair_h)
         self.serial = bool(serial)  # a very small pair count on the CPU: serial (core/loops.py)
         self.pad = lane_pad(grid, "gradient", exact_sums)  # candidate rows padded to the vector width (core/tuning.py)
-        self.compact = compact_pairs()  # the CPU: the pairs collected first, the sums run over them (for_each_pair)
+        self.compact = bool(compact)  # the pairs collected first, the sums run over them (for_each_pair)
         vec = ti.types.vector(dim, float)
         self.view = ti.types.struct(x=vec, v=vec, rho=float, p=float, h=float)
         # M is symmetric: its upper triangle, (a, b) with a <= b, summed (3 of 4 sums in 2D, 6 of 9 in 3D)

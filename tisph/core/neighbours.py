@@ -250,22 +250,18 @@ class CellGrid(VariableReach):
             rows *= 2 * reach + 1
         for src, start in ti.static(((reals, self.start), (ghosts, self.gstart))):
             buf = ti.Vector.zero(ti.i32, ti.static(self.PAIR_BUFFER))
-            r, j, e = 0, 0, 0
-            more = True
-            while more:
+            r, j, e = 0, 0, 0  # the walk's cursor: next row r, candidates j ... e - 1 of the current row
+            while (j < e) | (r < rows):
                 k = 0
-                while k < ti.static(self.PAIR_BUFFER):
+                while (k < ti.static(self.PAIR_BUFFER)) & ((j < e) | (r < rows)):
                     if j < e:
                         if near(si, src, j):
                             buf[k] = j
                             k += 1
                         j += 1
-                    elif r < rows:
+                    else:
                         j, e = self._row_range(u, c, reach, x0, x1, r, start)
                         r += 1
-                    else:
-                        more = False
-                        break
                 for m in range(k):
                     hook(si, src, buf[m], acc)
 

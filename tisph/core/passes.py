@@ -10,7 +10,7 @@ import taichi as ti
 from ..backend import float_bits_int
 from ..physics import density as density_estimate
 from ..physics.conduction import conduction_du
-from .tuning import compact_pairs, lane_pad, skip_beyond_support
+from .tuning import lane_pad, skip_beyond_support
 from .sums import PairSums
 
 
@@ -34,11 +34,14 @@ def may_interact(kernel: ti.template(), r2, hbar):
 @ti.data_oriented
 class Passes:
     def __init__(self, *, dim, kernel, eos, method, grid, adaptive_h=False, eta_h=1.3, exact_sums=False,
-                 serial=False, uniform_h=False, density="mass", conduction=0.0, conduction_speed="velocity"):
+                 serial=False, uniform_h=False, density="mass", conduction=0.0, conduction_speed="velocity",
+                 compact=False):
         """`serial`: the pair passes run serially (a very small pair count on the CPU, core/loops.py);
         `uniform_h`: every particle has the same h for the whole run (see `hbar`); `density`: the density
         estimate, one of tisph.config.DENSITIES (physics/density.py); `conduction` > 0: the artificial
-        conduction of physics/conduction.py with alpha_u = conduction and the signal speed `conduction_speed`."""
+        conduction of physics/conduction.py with alpha_u = conduction and the signal speed `conduction_speed`;
+        `compact`: the pair loops collect the pairs inside the support before running their hooks
+        (CellGrid.for_each_pair; core/tuning.compact_pairs says where)."""
         self.dim, self.kernel, self.eos, self.method, self.grid = dim, kernel, eos, method, grid
         self.serial = bool(serial)
         self.uniform_h = bool(uniform_h)
@@ -60,8 +63,9 @@ class Passes:
         self.pad, self.force_pad = lane_pad(grid, "density", exact_sums), lane_pad(grid, "force", exact_sums)
         # a costly hook: test the support first, where that is faster (core/tuning.py)
         self.skip = skip_beyond_support(method)
-        # the CPU: the pairs inside the support collected first, the hooks run over them (for_each_pair)
-        self.compact = compact_pairs()
+        # True: the pairs inside the support collected first, the hooks run over them (for_each_pair;
+        # core/tuning.compact_pairs)
+        self.compact = bool(compact)
         # the neighbour sums (core/sums.py: float, or order-independent fixed point for exact_sums)
         self.rho_sum = PairSums(exact_sums, dict(rho=()))
         self.force_sum = PairSums(exact_sums, dict(a=(dim,), du=()), extra=dict(vsig=self.bits))

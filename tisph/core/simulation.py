@@ -21,6 +21,7 @@ from ..physics.methods import make_method
 from .neighbours import CellGrid, max_cells_for
 from .particles import GhostParticles, RealParticles
 from .passes import Passes
+from .tuning import compact_pairs
 from .walls import MirrorWalls
 
 
@@ -71,14 +72,15 @@ class Simulation:
                              serial=self.serial)
         self.walls = MirrorWalls(self.box, serial=self.serial, copy_u=cfg.density == "energy" or cfg.conduction > 0.0)
         self.exact_sums = cfg.sums == "exact"  # order-independent neighbour sums (core/sums.py)
+        compact = compact_pairs(self.n)  # the CPU at N >= 4000: pairs collected before the hooks (core/tuning.py)
         self.passes = Passes(dim=cfg.dim, kernel=self.kernel, eos=self.eos, method=self.method,
                              grid=self.grid, adaptive_h=self.adaptive, eta_h=cfg.eta_h,
                              exact_sums=self.exact_sums, serial=pair_serial(self.n, cfg.dim),
                              uniform_h=self.uniform_h, density=cfg.density, conduction=cfg.conduction,
-                             conduction_speed=cfg.conduction_speed)
+                             conduction_speed=cfg.conduction_speed, compact=compact)
         self.gradients = (GradientPass(dim=cfg.dim, kernel=self.kernel, grid=self.grid, exact_sums=self.exact_sums,
                                        serial=pair_serial(self.n, cfg.dim), uniform_h=self.uniform_h,
-                                       skip_beyond_support=self.passes.skip)
+                                       skip_beyond_support=self.passes.skip, compact=compact)
                           if self.method.needs_gradients else None)
         self._fallbacks = 0  # particles that used the plain SPH gradient (core/gradients.py), summed
         self.integrator = Leapfrog(serial=self.serial)

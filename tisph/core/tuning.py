@@ -96,17 +96,23 @@ def skip_beyond_support(method):
     return cur is None or cur["arch"] != "cpu" or wide_vectors()
 
 
-def compact_pairs():
-    """Whether the pair passes collect the pairs inside the support first and run their hooks over them
-    (CellGrid.for_each_pair) instead of the branch-free candidate rows (for_each_candidate). On the CPU: the
-    hook then runs on about half the candidates, in one long loop instead of rows of ~18 (2026-12-24, AMD EPYC
-    with AVX2, implosion n = 201, kernel minima: force pass riemann 36 -> 22 ms, riemann-muscl 56 -> 35 ms, its
-    gradient pass 26 -> 19 ms, adaptive h's force 49 -> 28-32 ms and density 18-24 -> 16-20 ms; the same bits
-    with exact sums; benchmarks/NOTES.md, seventeenth session). Not measured on an AVX-512 CPU, taken there too.
-    Not on a GPU, where each thread walks its candidates alone and the local buffer would live in slow memory:
-    untested there, so the GPU keeps the measured path. `COMPACT` overrides (tests run both)."""
+COMPACT_MIN_PARTICLES = 4000  # below it compact_pairs is False: the collected loops compile ~2-3 s longer
+
+
+def compact_pairs(n):
+    """Whether the pair passes of a run of n particles collect the pairs inside the support first and run their
+    hooks over them (CellGrid.for_each_pair) instead of the branch-free candidate rows (for_each_candidate).
+    On the CPU the hook then runs on about half the candidates, in one long loop instead of rows of ~18
+    (2026-12-24, AMD EPYC with AVX2, implosion n = 201, kernel minima: force pass riemann 36 -> 22 ms,
+    riemann-muscl 56 -> 35 ms, its gradient pass 26 -> 19 ms, adaptive h's force 49 -> 28-32 ms and density
+    18-24 -> 16-20 ms; the same bits with exact sums; benchmarks/NOTES.md, seventeenth session). The walk that
+    stops and resumes around its buffer compiles 2-3 s longer per Simulation (riemann-muscl 8 -> 10-12 s cold),
+    more than a run of a few thousand particles saves, so only from COMPACT_MIN_PARTICLES on. Not measured on
+    an AVX-512 CPU; taken there too. Not on a GPU, where each thread walks its candidates alone and the local
+    buffer would live in slow memory: untested there, so the GPU keeps the measured path. `COMPACT` overrides
+    (tests run both)."""
     from ..backend import current
     if COMPACT is not None:
         return bool(COMPACT)
     cur = current()
-    return cur is not None and cur["arch"] == "cpu"
+    return cur is not None and cur["arch"] == "cpu" and n >= COMPACT_MIN_PARTICLES
