@@ -254,10 +254,9 @@ class CellGrid(VariableReach):
             while (j < e) | (r < rows):
                 k = 0
                 while (k < ti.static(self.PAIR_BUFFER)) & ((j < e) | (r < rows)):
-                    if j < e:
-                        if near(si, src, j):
-                            buf[k] = j
-                            k += 1
+                    if j < e:  # branch-free keep: the test's outcome is random in a disordered set
+                        buf[k] = j
+                        k += ti.select(near(si, src, j), 1, 0)
                         j += 1
                     else:
                         j, e = self._row_range(u, c, reach, x0, x1, r, start)

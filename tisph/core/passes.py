@@ -66,6 +66,10 @@ class Passes:
         # True: the pairs inside the support collected first, the hooks run over them (for_each_pair;
         # core/tuning.compact_pairs)
         self.compact = bool(compact)
+        # the density hook is cheap: collecting its pairs pays only where the rows are many and short (adaptive
+        # h's per-cell reach: 18-24 -> 16-20 ms at n = 201); with one reach it cost more (implosion n = 81,
+        # t = 0.3, one thread: 6.4-7.0 -> 9.1-10.1 ms; benchmarks/NOTES.md, seventeenth session)
+        self.compact_density = self.compact and grid.variable_reach
         # the neighbour sums (core/sums.py: float, or order-independent fixed point for exact_sums)
         self.rho_sum = PairSums(exact_sums, dict(rho=()))
         self.force_sum = PairSums(exact_sums, dict(a=(dim,), du=()), extra=dict(vsig=self.bits))
@@ -122,7 +126,7 @@ class Passes:
         for i in range(reals.n):
             si = self.view(x=reals.x[i], h=reals.h[i])
             acc = self.rho_sum.zero()
-            if ti.static(self.compact):
+            if ti.static(self.compact_density):
                 self.grid.for_each_pair(si.x, reals, ghosts, self._near, self._density_pair_hook, si, acc)
             else:
                 self.grid.for_each_candidate(si.x, reals, ghosts, self._density_hook, si, acc, self.pad)
