@@ -1,0 +1,52 @@
+"""A step with the pairs collected before the hook (CellGrid.for_each_pair) against the branch-free candidate rows
+(for_each_candidate), in one process, the two alternating in blocks of 5 steps (docs/performance.md §2g).
+
+    python benchmarks/ab_collect.py 81 classic riemann riemann-muscl                 # implosion n = 81, t = 0
+    T0=0.3 THREADS=1 python benchmarks/ab_collect.py 81 riemann                      # a disordered state, 1 thread
+    python benchmarks/ab_collect.py 201 riemann:h_mode=adaptive                      # method:key=value,...
+
+Exact sums and fast-math off, as the implosion runs (the scene's defaults; SCENE=name for another scene). Each
+Simulation is built with core.tuning.COMPACT forced, stepped to T0, then the minimum block time per step is printed
+with the ratio collected / rows.
+"""
+import os
+import sys
+import time
+
+from tisph import backend
+from tisph.core import tuning
+from tisph.core.simulation import Simulation
+from tisph.scene import SCENES_DIR, load_scene
+
+
+def main(argv):
+    backend.init("cpu", "f64", fast_math=False, threads=int(os.environ.get("THREADS", "2")))
+    sc = load_scene(SCENES_DIR / (os.environ.get("SCENE", "implosion") + ".py"))
+    n, t0, sims = int(argv[0]), float(os.environ.get("T0", "0")), {}
+    for spec in argv[1:]:
+        method, _, kv = spec.partition(":")
+        sets = [("n", n), ("t_end", 10.0)] + [tuple(a.split("=")) for a in kv.split(",") if a]
+        for collect in (False, True):
+            tuning.COMPACT = collect
+            cfg = sc.resolve(sets)
+            s = Simulation(cfg, sc.initial_state(cfg), method=method)
+            while s.t < t0:
+                s.step(s.dt)
+            for _ in range(2):
+                s.step(s.dt)
+            sims[(spec, collect)] = s
+    tuning.COMPACT = None
+    best = {k: float("inf") for k in sims}
+    for _ in range(int(os.environ.get("BLOCKS", "6"))):
+        for k, s in sims.items():
+            start = time.perf_counter()
+            for _ in range(5):
+                s.step(s.dt)
+            best[k] = min(best[k], (time.perf_counter() - start) / 5)
+    for spec in argv[1:]:
+        rows, coll = best[(spec, False)], best[(spec, True)]
+        print(f"{spec} n={n} t0={t0}: rows {rows * 1e3:.2f} ms, collected {coll * 1e3:.2f} ms, ratio {coll / rows:.3f}")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
