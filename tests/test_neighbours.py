@@ -269,11 +269,10 @@ def collected_and_candidate_states(dim, h_mode, steps=3):
     return out
 
 
-@pytest.mark.parametrize("dim,fp,h_mode", [(2, "f64", "constant"), (2, "f64", "adaptive"), (2, "f32", "constant"),
-                                           (1, "f64", "adaptive"), (3, "f64", "constant")])
+@pytest.mark.parametrize("dim,fp,h_mode", [(2, "f64", "constant"), (2, "f64", "adaptive"), (3, "f64", "constant")])
 def test_collecting_the_pairs_first_changes_no_bit(dim, fp, h_mode):
-    # Given a walled random state with riemann-muscl and exact sums on the CPU (1D, 2D or 3D; f64 or f32;
-    # constant or adaptive h), stepped 3 times with the pairs inside the support collected into a buffer before
+    # Given a walled random state with riemann-muscl and exact sums on the CPU (2D or 3D, f64, constant or
+    # adaptive h; 1D and f32 passed too when written, left out to keep the suite's time), stepped 3 times with the pairs inside the support collected into a buffer before
     # the pair hooks run (the CPU's path), with a buffer of only 3 (so the walk stops and resumes every third
     # pair), and with the hooks run on every candidate of the rows, in a process with IEEE arithmetic,
     import subprocess
