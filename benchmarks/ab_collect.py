@@ -11,8 +11,8 @@ with the ratio collected / rows.
 """
 import os
 import sys
-import time
 
+from step_cost import best_step_times  # benchmarks/step_cost.py (this folder)
 from tisph import backend
 from tisph.core import tuning
 from tisph.core.simulation import Simulation
@@ -36,13 +36,7 @@ def main(argv):
                 s.step(s.dt)
             sims[(spec, collect)] = s
     tuning.COMPACT = None
-    best = {k: float("inf") for k in sims}
-    for _ in range(int(os.environ.get("BLOCKS", "6"))):
-        for k, s in sims.items():
-            start = time.perf_counter()
-            for _ in range(5):
-                s.step(s.dt)
-            best[k] = min(best[k], (time.perf_counter() - start) / 5)
+    best = best_step_times(sims, blocks=int(os.environ.get("BLOCKS", "6")))
     for spec in argv[1:]:
         rows, coll = best[(spec, False)], best[(spec, True)]
         print(f"{spec} n={n} t0={t0}: rows {rows * 1e3:.2f} ms, collected {coll * 1e3:.2f} ms, ratio {coll / rows:.3f}")

@@ -26,6 +26,24 @@ def random_box_state(dim, n_side, *, seed=0, jitter=0.3, v_scale=0.5, walls=Fals
     return cfg, state
 
 
+def differing_fields(fp, module, call, pairs, keys=("x", "v", "u", "rho", "h", "a", "du")):
+    """Run `module.call` (a function of tests/ returning {name: state}) in a fresh interpreter on the CPU in `fp`
+    with IEEE arithmetic (fast-math off: the exact sums' setting), then compare out[a][k] with out[b][k] bit for
+    bit for each (a, b) in `pairs` and each field k. Returns (returncode, stderr, the differing (a, b, k) list)."""
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+    script = (f"import json, numpy as np; from tisph import backend; backend.init('cpu', '{fp}', fast_math=False, "
+              f"quiet=True); from {module} import *; out = {call}; "
+              f"print(json.dumps([(a, b, k) for a, b in {pairs!r} for k in {tuple(keys)!r} "
+              "if not np.array_equal(out[a][k], out[b][k])]))")
+    proc = subprocess.run([sys.executable, "-c", script], cwd=Path(__file__).parent, capture_output=True, text=True,
+                          timeout=600)
+    lines = proc.stdout.strip().splitlines()
+    return proc.returncode, proc.stderr, (json.loads(lines[-1]) if proc.returncode == 0 and lines else None)
+
+
 def interrupt_after(cmd, marker, send, *, attempts=2, **popen):
     """Start `cmd`, wait until the file `marker` exists, then `send(proc)` (a SIGINT). Returns (proc, stderr,
     alive): `alive` says the process was still running when the signal went out. A run that had already ended

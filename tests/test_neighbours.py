@@ -228,19 +228,13 @@ def test_padding_lanes_change_no_bit(fp, h_mode):
     # or in f64 with adaptive h (where the pair loops pad each candidate row to the vector width with lanes placed
     # 1000 box lengths away), stepped 3 times with and without the padding, in a process with IEEE arithmetic
     # (the exact sums' setting),
-    import subprocess
-    import sys
-    from pathlib import Path
-    tests = Path(__file__).parent
-    script = (f"import numpy as np; from tisph import backend; backend.init('cpu', '{fp}', fast_math=False, "
-              f"quiet=True); from test_neighbours import padded_and_unpadded_states as f; out = f('{h_mode}'); "
-              "print(*[k for k in ('x', 'v', 'u', 'rho', 'h', 'a', 'du') "
-              "if not np.array_equal(out[True][k], out[False][k])], 'differ')")
-    proc = subprocess.run([sys.executable, "-c", script], cwd=tests, capture_output=True, text=True, timeout=600)
-    assert proc.returncode == 0, proc.stderr
+    from support import differing_fields
+    rc, err, differ = differing_fields(fp, "test_neighbours", f"padded_and_unpadded_states('{h_mode}')",
+                                       [(True, False)])
+    assert rc == 0, err
     # Then every field is equal bit for bit: a padding lane's terms are exact zeros (the kernel and its gradient
     # are 0 that far, the support test skips it) and exact sums do not depend on how many zeros they add.
-    assert proc.stdout.strip().splitlines()[-1] == "differ", proc.stdout
+    assert differ == [], differ
 
 
 def collected_and_candidate_states(dim, h_mode, steps=3):
@@ -272,24 +266,17 @@ def collected_and_candidate_states(dim, h_mode, steps=3):
 @pytest.mark.parametrize("dim,fp,h_mode", [(2, "f64", "constant"), (2, "f64", "adaptive"), (3, "f64", "constant")])
 def test_collecting_the_pairs_first_changes_no_bit(dim, fp, h_mode):
     # Given a walled random state with riemann-muscl and exact sums on the CPU (2D or 3D, f64, constant or
-    # adaptive h; 1D and f32 passed too when written, left out to keep the suite's time), stepped 3 times with the pairs inside the support collected into a buffer before
-    # the pair hooks run (the CPU's path), with a buffer of only 3 (so the walk stops and resumes every third
+    # adaptive h; 1D and f32 passed too when written, left out to keep the suite's time), stepped 3 times with
+    # the pairs inside the support collected into a buffer before the pair hooks run (the CPU's path), with a buffer of only 3 (so the walk stops and resumes every third
     # pair), and with the hooks run on every candidate of the rows, in a process with IEEE arithmetic,
-    import subprocess
-    import sys
-    from pathlib import Path
-    tests = Path(__file__).parent
-    script = (f"import numpy as np; from tisph import backend; backend.init('cpu', '{fp}', fast_math=False, "
-              f"quiet=True); from test_neighbours import collected_and_candidate_states as f; "
-              f"out = f({dim}, '{h_mode}'); "
-              "print(*[(name, k) for name in ('buffer 3', 'rows') for k in ('x', 'v', 'u', 'rho', 'h', 'a', 'du') "
-              "if not np.array_equal(out['collected'][k], out[name][k])], 'differ')")
-    proc = subprocess.run([sys.executable, "-c", script], cwd=tests, capture_output=True, text=True, timeout=600)
-    assert proc.returncode == 0, proc.stderr
+    from support import differing_fields
+    rc, err, differ = differing_fields(fp, "test_neighbours", f"collected_and_candidate_states({dim}, '{h_mode}')",
+                                       [("collected", "buffer 3"), ("collected", "rows")])
+    assert rc == 0, err
     # Then every field is equal bit for bit in the three: the collection keeps every candidate the kernel does
     # not zero (its test is a hair wider than the support), nothing is capped by the buffer, and exact sums do
     # not depend on the order or on the zeros left out.
-    assert proc.stdout.strip().splitlines()[-1] == "differ", proc.stdout
+    assert differ == [], differ
 
 
 @pytest.mark.parametrize("dim,walls", [(1, (True,)), (2, (True, False)), (2, (True, True)), (3, (True, False, True))])

@@ -212,19 +212,13 @@ def skip_and_full_states(steps=4):
 def test_skipping_candidates_beyond_the_support_changes_no_bit():
     # Given the walled random 2D state with riemann-muscl and exact sums, stepped 4 times with and without the
     # skip of the candidates beyond the support, in a process with IEEE arithmetic (the exact sums' setting),
-    import subprocess
-    import sys
-    from pathlib import Path
-    tests = Path(__file__).parent
-    script = ("import numpy as np; from tisph import backend; backend.init('cpu', 'f64', fast_math=False, "
-              "quiet=True); from test_second_order import skip_and_full_states; out = skip_and_full_states(); "
-              "print(*[k for k in ('x', 'v', 'u', 'rho', 'a', 'du') "
-              "if not np.array_equal(out[True][k], out[False][k])], 'differ')")
-    proc = subprocess.run([sys.executable, "-c", script], cwd=tests, capture_output=True, text=True, timeout=600)
-    assert proc.returncode == 0, proc.stderr
+    from support import differing_fields
+    rc, err, differ = differing_fields("f64", "test_second_order", "skip_and_full_states()", [(True, False)],
+                                       keys=("x", "v", "u", "rho", "a", "du"))
+    assert rc == 0, err
     # Then every field is equal bit for bit: a skipped candidate's terms are exact zeros (the kernel is 0
     # beyond its support and the skip radius is a hair wider), and exact sums do not depend on the order
-    assert proc.stdout.strip().splitlines()[-1] == "differ", proc.stdout
+    assert differ == [], differ
 
 
 @ti.data_oriented

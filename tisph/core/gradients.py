@@ -19,7 +19,7 @@ Gather only (docs/design.md rule 8): no atomics on floats, bitwise deterministic
 import taichi as ti
 
 from .tuning import lane_pad
-from .passes import may_interact, pair_h
+from .passes import in_support, may_interact, pair_h
 from .sums import PairSums
 
 
@@ -55,9 +55,7 @@ class GradientPass:
 
     @ti.func
     def _near(self, si: ti.template(), src: ti.template(), j):
-        """for_each_pair's test: j inside the support, a hair wide (passes.may_interact)."""
-        d = si.x - src.x[j]
-        return may_interact(self.kernel, d.dot(d), pair_h(si, src, j, self.uniform_h))
+        return in_support(self.kernel, si, src, j, self.uniform_h)
 
     @ti.func
     def _pair_hook(self, si: ti.template(), src: ti.template(), j, acc: ti.template()):

@@ -260,18 +260,20 @@ class CellGrid(VariableReach):
                         k += ti.select(near(si, src, j), 1, 0)
                         j += 1
                     else:
-                        j, e = self._row_range(u, c, reach, x0, x1, r, start)
+                        c0, c1 = self._row_cells(u, c, reach, x0, x1, r)
+                        j, e = start[c0], start[c1]
                         r += 1
                 for m in range(k):
                     hook(si, src, buf[m], acc)
 
     @ti.func
-    def _row_range(self, u, c, reach, x0, x1, r, start: ti.template()):
-        """[s0, s1): the index range, in the set whose cell starts are `start`, of row number r of the rows
-        around cell c (the last axis fastest, as in `_rows`); empty for a row outside the grid or the ball."""
+    def _row_cells(self, u, c, reach, x0, x1, r):
+        """[c0, c1): the flat indices of the cells of row number r (0 <= r < (2 reach + 1)^(dim-1), the last axis
+        fastest) around cell c that the ball of the particle at u (cell units) touches (`_ball_range`); c0 = c1 = 0
+        for a row outside the grid or the ball. A set's candidates in it are start[c0] ... start[c1] - 1."""
         n = self.ncell[None]
         row = c
-        row[0] = 0
+        row[0] = 0  # flat(row) + x0 ... flat(row) + x1 is the row's cell range
         inside = True
         rem = r
         for e in ti.static(range(self.dim - 1)):
@@ -281,11 +283,11 @@ class CellGrid(VariableReach):
             if row[d] < 0 or row[d] >= n[d]:
                 inside = False
         a0, a1 = self._ball_range(u, row, reach, x0, x1, n)
-        s0, s1 = 0, 0
+        c0, c1 = 0, 0
         if inside and a0 <= a1:
             base = self.flat(row)
-            s0, s1 = start[base + a0], start[base + a1 + 1]
-        return s0, s1
+            c0, c1 = base + a0, base + a1 + 1
+        return c0, c1
 
     @ti.func
     def candidate_x(self, xi, src: ti.template(), j, valid):
@@ -304,8 +306,8 @@ class CellGrid(VariableReach):
     @ti.func
     def _rows(self, xi, c, reach, reals: ti.template(), ghosts: ti.template(), hook: ti.template(),
               si: ti.template(), acc: ti.template(), masked: ti.template(), pad: ti.template()):
-        """The (2 reach + 1)^(dim-1) rows around cell c (their cells within the ball: `_ball_range`), row offsets
-        an odometer (the last axis fastest). Each row's range of reals, then of ghosts, rounded up to `pad`
+        """The (2 reach + 1)^(dim-1) rows around cell c (their cells within the ball: `_row_cells`, the last axis
+        fastest). Each row's range of reals, then of ghosts, rounded up to `pad`
         (> 1; see for_each_candidate) but not past the set's end (start[ncells]); pad 0 (for_each_row) hands the
         hook the row's range itself."""
         n = self.ncell[None]
@@ -316,20 +318,11 @@ class CellGrid(VariableReach):
         rows = 1
         for _ in ti.static(range(self.dim - 1)):
             rows *= 2 * reach + 1
-        off = ti.Vector([-reach] * self.dim, ti.i32)  # off[0] unused: a row spans axis 0
-        for _r in range(rows):
-            inside = True
-            row = c
-            row[0] = 0  # base + x0 ... base + x1 is the row's index range
-            for d in ti.static(range(1, self.dim)):
-                row[d] = c[d] + off[d]
-                if row[d] < 0 or row[d] >= n[d]:
-                    inside = False
-            a0, a1 = self._ball_range(u, row, reach, x0, x1, n)
-            if inside and a0 <= a1:
-                base = self.flat(row)
+        for r in range(rows):
+            c0, c1 = self._row_cells(u, c, reach, x0, x1, r)
+            if c0 < c1:
                 for src, start in ti.static(((reals, self.start), (ghosts, self.gstart))):
-                    s0, s1 = start[base + a0], start[base + a1 + 1]
+                    s0, s1 = start[c0], start[c1]
                     if ti.static(pad == 0):  # for_each_row: the caller walks the range itself
                         if s0 < s1:
                             hook(si, src, s0, s1, acc)
@@ -346,16 +339,6 @@ class CellGrid(VariableReach):
                                 hook(si, src, j, True, acc)
                             else:
                                 hook(si, src, j, j < s1, acc)
-            # next row: the last axis fastest
-            carry = True
-            for e in ti.static(range(self.dim - 1)):
-                d = ti.static(self.dim - 1 - e)
-                if carry:
-                    off[d] += 1
-                    carry = False
-                    if off[d] > reach:
-                        off[d] = -reach
-                        carry = True
 
     @ti.func
     def _ball_range(self, u, row, reach, x0, x1, n):

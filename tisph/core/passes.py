@@ -31,6 +31,14 @@ def may_interact(kernel: ti.template(), r2, hbar):
     return r2 < rs * rs
 
 
+@ti.func
+def in_support(kernel: ti.template(), si: ti.template(), src: ti.template(), j, uniform: ti.template()):
+    """j of set src inside i's support at hbar_ij, a hair wide (may_interact): the test by which the pair passes
+    keep their pairs (CellGrid.for_each_pair)."""
+    d = si.x - src.x[j]
+    return may_interact(kernel, d.dot(d), pair_h(si, src, j, uniform))
+
+
 @ti.data_oriented
 class Passes:
     def __init__(self, *, dim, kernel, eos, method, grid, adaptive_h=False, eta_h=1.3, exact_sums=False,
@@ -206,9 +214,7 @@ class Passes:
 
     @ti.func
     def _near(self, si: ti.template(), src: ti.template(), j):
-        """for_each_pair's test: j inside the support (a hair wide: no pair with W or F != 0 is dropped)."""
-        d = si.x - src.x[j]
-        return may_interact(self.kernel, d.dot(d), self.hbar(si, src, j))
+        return in_support(self.kernel, si, src, j, self.uniform_h)
 
     @ti.func
     def _force_pair_hook(self, si: ti.template(), src: ti.template(), j, acc: ti.template()):
