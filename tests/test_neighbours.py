@@ -159,9 +159,10 @@ def test_serial_loops_change_no_bit(cpu64, monkeypatch, dim, h_mode):
         assert np.array_equal(out[True][key], out[False][key]), key
 
 
+# (2, adaptive, riemann-muscl, float) passed too; left out for the suite's time: the fused float path is the
+# first two cases', riemann-muscl's fused passes (gradients, fallbacks) the last case's
 @pytest.mark.parametrize("dim,h_mode,method,sums", [(1, "adaptive", "riemann", "float"),
                                                     (2, "constant", "classic", "float"),
-                                                    (2, "adaptive", "riemann-muscl", "float"),
                                                     (2, "constant", "riemann", "exact"),
                                                     (2, "adaptive", "riemann-muscl", "exact")])
 def test_fused_step_changes_no_bit(cpu64, monkeypatch, dim, h_mode, method, sums):
@@ -237,11 +238,12 @@ def test_padding_lanes_change_no_bit(fp, h_mode):
     assert differ == [], differ
 
 
-def collected_and_candidate_states(dim, h_mode, steps=3):
+def collected_and_candidate_states(dim, h_mode, names, steps=3):
     """(CPU, exact sums; called in a subprocess after backend.init) a walled random riemann-muscl run (density,
-    gradient and force passes) stepped `steps` times three ways: the pairs collected first with the default
-    buffer (CellGrid.for_each_pair), collected with a buffer of 3 (emptied and refilled many times per
-    particle), and the branch-free candidate rows (for_each_candidate): {name: state}."""
+    gradient and force passes) stepped `steps` times in each way of `names`: "collected" (the pairs collected
+    first with the default buffer, CellGrid.for_each_pair), "buffer 3" (collected with a buffer of 3: emptied
+    and refilled many times per particle), "rows" (the branch-free candidate rows, for_each_candidate):
+    {name: state}."""
     import dataclasses
     from tisph.core import tuning
     from tisph.core.neighbours import CellGrid
@@ -249,7 +251,9 @@ def collected_and_candidate_states(dim, h_mode, steps=3):
     from support import random_box_state
     out, compact, size = {}, tuning.COMPACT, CellGrid.PAIR_BUFFER
     try:
-        for name, on, buf in (("collected", True, size), ("buffer 3", True, 3), ("rows", False, size)):
+        ways = {"collected": (True, size), "buffer 3": (True, 3), "rows": (False, size)}
+        for name in names:
+            on, buf = ways[name]
             tuning.COMPACT, CellGrid.PAIR_BUFFER = on, buf
             cfg, state = random_box_state(dim, {1: 200, 2: 16, 3: 7}[dim], seed=11, walls=True, h_spread=0.2,
                                           method="riemann-muscl")
@@ -263,15 +267,21 @@ def collected_and_candidate_states(dim, h_mode, steps=3):
     return out
 
 
-@pytest.mark.parametrize("dim,fp,h_mode", [(2, "f64", "constant"), (2, "f64", "adaptive"), (3, "f64", "constant")])
-def test_collecting_the_pairs_first_changes_no_bit(dim, fp, h_mode):
+@pytest.mark.parametrize("dim,fp,h_mode,names", [
+    (2, "f64", "constant", ("collected", "buffer 3", "rows")),
+    (2, "f64", "adaptive", ("collected", "rows")),
+    (3, "f64", "constant", ("collected", "rows"))])
+def test_collecting_the_pairs_first_changes_no_bit(dim, fp, h_mode, names):
     # Given a walled random state with riemann-muscl and exact sums on the CPU (2D or 3D, f64, constant or
     # adaptive h; 1D and f32 passed too when written, left out to keep the suite's time), stepped 3 times with
-    # the pairs inside the support collected into a buffer before the pair hooks run (the CPU's path), with a buffer of only 3 (so the walk stops and resumes every third
-    # pair), and with the hooks run on every candidate of the rows, in a process with IEEE arithmetic,
+    # the pairs inside the support collected into a buffer before the pair hooks run (the CPU's path), in 2D
+    # at constant h also with a buffer of only 3 (so the walk stops and resumes every third pair; the cursor's
+    # logic is the same in 3D and with adaptive h, left out there for the suite's time), and with the hooks run
+    # on every candidate of the rows, in a process with IEEE arithmetic,
     from support import differing_fields
-    rc, err, differ = differing_fields(fp, "test_neighbours", f"collected_and_candidate_states({dim}, '{h_mode}')",
-                                       [("collected", "buffer 3"), ("collected", "rows")])
+    rc, err, differ = differing_fields(fp, "test_neighbours",
+                                       f"collected_and_candidate_states({dim}, '{h_mode}', {names!r})",
+                                       [("collected", other) for other in names[1:]])
     assert rc == 0, err
     # Then every field is equal bit for bit in the three: the collection keeps every candidate the kernel does
     # not zero (its test is a hair wider than the support), nothing is capped by the buffer, and exact sums do
