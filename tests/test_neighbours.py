@@ -283,7 +283,7 @@ def test_collecting_the_pairs_first_changes_no_bit(dim, fp, h_mode, names):
                                        f"collected_and_candidate_states({dim}, '{h_mode}', {names!r})",
                                        [("collected", other) for other in names[1:]])
     assert rc == 0, err
-    # Then every field is equal bit for bit in the three: the collection keeps every candidate the kernel does
+    # Then every field is equal bit for bit in all of them: the collection keeps every candidate the kernel does
     # not zero (its test is a hair wider than the support), nothing is capped by the buffer, and exact sums do
     # not depend on the order or on the zeros left out.
     assert differ == [], differ

@@ -13,6 +13,7 @@ import os
 import sys
 
 ARCHS = ("cpu", "vulkan", "cuda")
+CACHE_BYTES = 1 << 30  # Taichi's offline cache limit (see init)
 PRECISIONS = {"f32": 32, "f64": 64, "32": 32, "64": 64}
 
 _current = None  # dict(arch=..., fp=...) of the running runtime, or None
@@ -131,6 +132,10 @@ def init(arch="cpu", fp="f64", *, threads=None, debug=False, fast_math=None, qui
               fast_math=not (arch == "cuda" and bits == 64) if fast_math is None else fast_math)
     if arch == "cpu" and threads:
         kw["cpu_max_num_threads"] = threads
+    # Taichi's offline cache keeps at most 100 MB of compiled kernels and then drops the least recently used
+    # quarter; the test suite alone writes more than that, so the main job's kernels were dropped and compiled
+    # again after it (6-7 s a method instead of 2.5). Up to CACHE_BYTES it keeps them all.
+    kw["offline_cache_max_size_of_files"] = CACHE_BYTES
     try:
         with _stdout_to_stderr(quiet):
             if _current is not None:
