@@ -13,7 +13,7 @@ import os
 import sys
 
 ARCHS = ("cpu", "vulkan", "cuda")
-CACHE_BYTES = 1 << 30  # Taichi's offline cache limit (see init)
+CACHE_BYTES = 512 << 20  # Taichi's offline cache limit, 512 MiB (see init; the suite writes ~250 MB)
 PRECISIONS = {"f32": 32, "f64": 64, "32": 32, "64": 64}
 
 _current = None  # dict(arch=..., fp=...) of the running runtime, or None
