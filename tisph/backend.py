@@ -133,8 +133,8 @@ def init(arch="cpu", fp="f64", *, threads=None, debug=False, fast_math=None, qui
     if arch == "cpu" and threads:
         kw["cpu_max_num_threads"] = threads
     # Taichi's offline cache keeps at most 100 MB of compiled kernels and then drops the least recently used
-    # quarter; the test suite alone writes more than that, so the main job's kernels were dropped and compiled
-    # again after it (6-7 s a method instead of 2.5). Up to CACHE_BYTES it keeps them all.
+    # quarter; the test suite alone writes ~250 MB, so the main job's kernels were dropped and compiled again
+    # after it (5.6-7.5 s of setup a method instead of 1.9-2.8 s; docs/performance.md §2h).
     kw["offline_cache_max_size_of_files"] = CACHE_BYTES
     try:
         with _stdout_to_stderr(quiet):
