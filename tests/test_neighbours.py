@@ -241,34 +241,44 @@ def test_padding_lanes_change_no_bit(fp, h_mode):
 def collected_and_candidate_states(dim, h_mode, names, steps=3):
     """(CPU, exact sums; called in a subprocess after backend.init) a walled random riemann-muscl run (density,
     gradient and force passes) stepped `steps` times in each way of `names`: "collected" (the pairs collected
-    first with the default buffer, CellGrid.for_each_pair), "buffer 3" (collected with a buffer of 3: emptied
-    and refilled many times per particle), "rows" (the branch-free candidate rows, for_each_candidate):
-    {name: state}."""
+    first with the default buffer, CellGrid.for_each_pair, and the first collecting pass's pairs replayed by the
+    later ones, core/pair_list.py), "buffer 3" (collected with a buffer of 3: emptied and refilled many times per
+    particle), "walked" (collected, every pass walking its rows: no pair list), "list full" (a pair list with
+    one slot: too small for any step, so every pass walks), "rows" (the branch-free candidate rows,
+    for_each_candidate): {name: state}."""
     import dataclasses
-    from tisph.core import tuning
+    from tisph.core import pair_list, simulation, tuning
     from tisph.core.neighbours import CellGrid
     from tisph.core.simulation import Simulation
     from support import random_box_state
     out, compact, size = {}, tuning.COMPACT, CellGrid.PAIR_BUFFER
+    listed, slots = simulation.PAIR_LIST, pair_list.MAX_SLOTS
     try:
-        ways = {"collected": (True, size), "buffer 3": (True, 3), "rows": (False, size)}
+        ways = {"collected": (True, size, True, slots), "buffer 3": (True, 3, True, slots),
+                "walked": (True, size, False, slots), "list full": (True, size, True, 1),
+                "rows": (False, size, True, slots)}
         for name in names:
-            on, buf = ways[name]
+            on, buf, simulation.PAIR_LIST, pair_list.MAX_SLOTS = ways[name]
             tuning.COMPACT, CellGrid.PAIR_BUFFER = on, buf
             cfg, state = random_box_state(dim, {1: 200, 2: 16, 3: 7}[dim], seed=11, walls=True, h_spread=0.2,
                                           method="riemann-muscl")
             sim = Simulation(dataclasses.replace(cfg, sums="exact", h_mode=h_mode), state)
             assert sim.passes.compact == sim.gradients.compact == on  # forced, whatever N
+            # a list where two passes or more collect (here always), valid unless it has one slot
+            assert (sim.pairs is not None) == (on and simulation.PAIR_LIST)
             for _ in range(steps):
                 sim.step(sim.dt)
+            if sim.pairs is not None:
+                assert int(sim.pairs.valid[None]) == (pair_list.MAX_SLOTS > 1)
             out[name] = sim.state()
     finally:
         tuning.COMPACT, CellGrid.PAIR_BUFFER = compact, size
+        simulation.PAIR_LIST, pair_list.MAX_SLOTS = listed, slots
     return out
 
 
 @pytest.mark.parametrize("dim,fp,h_mode,names", [
-    (2, "f64", "constant", ("collected", "buffer 3", "rows")),
+    (2, "f64", "constant", ("collected", "buffer 3", "list full", "rows")),
     (2, "f64", "adaptive", ("collected", "rows")),
     (3, "f64", "constant", ("collected", "rows"))])
 def test_collecting_the_pairs_first_changes_no_bit(dim, fp, h_mode, names):
@@ -277,14 +287,16 @@ def test_collecting_the_pairs_first_changes_no_bit(dim, fp, h_mode, names):
     # the pairs inside the support collected into a buffer before the pair hooks run (the CPU's path), in 2D
     # at constant h also with a buffer of only 3 (so the walk stops and resumes every third pair; the cursor's
     # logic is the same in 3D and with adaptive h, left out there for the suite's time), and with the hooks run
-    # on every candidate of the rows, in a process with IEEE arithmetic,
+    # on every candidate of the rows; in 2D at constant h also with a pair list too small to hold a step's
+    # pairs (every pass then walks its own rows, as without a list); in a process with IEEE arithmetic,
     from support import differing_fields
     rc, err, differ = differing_fields(fp, "test_neighbours",
                                        f"collected_and_candidate_states({dim}, '{h_mode}', {names!r})",
                                        [("collected", other) for other in names[1:]])
     assert rc == 0, err
     # Then every field is equal bit for bit in all of them: the collection keeps every candidate the kernel does
-    # not zero (its test is a hair wider than the support), nothing is capped by the buffer, and exact sums do
+    # not zero (its test is a hair wider than the support), nothing is capped by the buffer, a replayed pass gets
+    # the recording pass's pairs in the walk's order (and walks where the list is too small), and exact sums do
     # not depend on the order or on the zeros left out.
     assert differ == [], differ
 

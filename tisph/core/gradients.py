@@ -34,6 +34,9 @@ class GradientPass:
         self.serial = bool(serial)  # a very small pair count on the CPU: serial (core/loops.py)
         self.pad = lane_pad(grid, "gradient", exact_sums)  # candidate rows padded to the vector width (core/tuning.py)
         self.compact = bool(compact)  # the pairs collected first, the sums run over them (for_each_pair)
+        # the step's pair list (core/pair_list.py) and this pass's role in it: "record", "replay" or "" (none);
+        # Simulation sets them before the first compile
+        self.pairs, self.role = None, ""
         vec = ti.types.vector(dim, float)
         self.view = ti.types.struct(x=vec, v=vec, rho=float, p=float, h=float)
         # M is symmetric: its upper triangle, (a, b) with a <= b, summed (3 of 4 sums in 2D, 6 of 9 in 3D)
@@ -93,12 +96,15 @@ class GradientPass:
     def run_loops(self, reals: ti.template(), ghosts: ti.template()):
         fallbacks = 0
         self.sums.reset()
+        if ti.static(self.role == "record"):
+            self.pairs.prepare_loops(reals)
         ti.loop_config(serialize=self.serial)
         for i in range(reals.n):
             si = self.view(x=reals.x[i], v=reals.v[i], rho=reals.rho[i], p=reals.p[i], h=reals.h[i])
             acc = self.sums.zero()
             if ti.static(self.compact):
-                self.grid.for_each_pair(si.x, reals, ghosts, self._near, self._pair_hook, si, acc)
+                self.grid.for_each_listed_pair(i, si.x, reals, ghosts, self._near, self._pair_hook, si, acc,
+                                               self.pairs, self.role)
             else:
                 self.grid.for_each_candidate(si.x, reals, ghosts, self._hook, si, acc, self.pad)
             m = self._symmetric(self.sums.value(acc, "m"))

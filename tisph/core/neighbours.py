@@ -17,6 +17,8 @@ and takes the position from `candidate_x`). On the CPU in f64 from 4000 particle
 gradient passes, and with adaptive h the density pass, call `for_each_pair` instead: a cheap test walks the same
 rows and keeps the pairs inside the support in a small local buffer, and the costly hook then runs over the
 buffer, on about half the candidates and in one long loop (docs/performance.md §2g).
+Where two passes or more of a step collect (a gradient pass, adaptive h's density pass), the first stores what
+it keeps and the later ones replay it instead of walking (`for_each_listed_pair`, core/pair_list.py).
 
 Adaptive h (`variable_reach`, every dimension): the cells are sized for the smallest support and every cell has its
 own reach, an exact bound from the supports of the particles around it (core/reach.py, docs/performance.md §2a),
@@ -233,15 +235,24 @@ class CellGrid(VariableReach):
         only. A costly hook thus runs on the pairs inside the support (about half of the candidates in 2D, docs/
         performance.md §2g) in one long loop, where the branch-free row loop runs it on every candidate in rows
         of ~18. Nothing is capped: a full buffer is emptied and the walk goes on where it stopped."""
-        c = self.cell_coords(xi)
-        if ti.static(self.variable_reach):
-            self._pairs(xi, c, self.reach_of[self.flat(c)], reals, ghosts, near, hook, si, acc)
-        else:
-            self._pairs(xi, c, ti.static(self.reach), reals, ghosts, near, hook, si, acc)
+        self.for_each_listed_pair(0, xi, reals, ghosts, near, hook, si, acc, None, "")
 
     @ti.func
-    def _pairs(self, xi, c, reach, reals: ti.template(), ghosts: ti.template(), near: ti.template(),
-               hook: ti.template(), si: ti.template(), acc: ti.template()):
+    def for_each_listed_pair(self, i, xi, reals: ti.template(), ghosts: ti.template(), near: ti.template(),
+                             hook: ti.template(), si: ti.template(), acc: ti.template(), pairs: ti.template(),
+                             role: ti.template()):
+        """for_each_pair for real particle i with a core.pair_list.PairList `pairs` (None: none): role "record"
+        also stores the kept indices in i's slots, role "replay" takes them from there instead of walking the
+        rows (where the list is valid: otherwise it walks). The same pairs in the same order either way."""
+        c = self.cell_coords(xi)
+        if ti.static(self.variable_reach):
+            self._pairs(i, xi, c, self.reach_of[self.flat(c)], reals, ghosts, near, hook, si, acc, pairs, role)
+        else:
+            self._pairs(i, xi, c, ti.static(self.reach), reals, ghosts, near, hook, si, acc, pairs, role)
+
+    @ti.func
+    def _pairs(self, i, xi, c, reach, reals: ti.template(), ghosts: ti.template(), near: ti.template(),
+               hook: ti.template(), si: ti.template(), acc: ti.template(), pairs: ti.template(), role: ti.template()):
         n = self.ncell[None]
         x0 = ti.max(c[0] - reach, 0)
         x1 = ti.min(c[0] + reach, n[0] - 1)
@@ -249,22 +260,61 @@ class CellGrid(VariableReach):
         rows = 1
         for _ in ti.static(range(self.dim - 1)):
             rows *= 2 * reach + 1
-        for src, start in ti.static(((reals, self.start), (ghosts, self.gstart))):
+        record = ti.static(role == "record")
+        replay = ti.static(role == "replay")
+        listed = ti.static(record or replay)
+        ok = False  # the list holds (replay) or takes (record) this step's pairs
+        pos = 0     # the next slot of i in the list: the kept reals, then the kept ghosts
+        if ti.static(listed):
+            ok = pairs.valid[None] != 0
+            pos = pairs.off[i]
+        for s, src, start in ti.static(((0, reals, self.start), (1, ghosts, self.gstart))):
             buf = ti.Vector.zero(ti.i32, ti.static(self.PAIR_BUFFER))
             r, j, e = 0, 0, 0  # the walk's cursor: next row r, candidates j ... e - 1 of the current row
-            while (j < e) | (r < rows):
+            left = 0  # replay: indices of this set still to take from the list
+            if ti.static(replay):
+                if ok:
+                    left = pairs.kept[i][s]
+            taken = 0  # record: indices of this set stored
+            walk = True  # replay from a valid list: no walk
+            if ti.static(replay):
+                walk = not ok
+            more = True
+            if ti.static(replay):
+                more = walk | (left > 0)
+            while more:
                 k = 0
-                while (k < ti.static(self.PAIR_BUFFER)) & ((j < e) | (r < rows)):
-                    if j < e:  # branch-free keep: the test's outcome is random in a disordered set
-                        buf[k] = j
-                        k += ti.select(near(si, src, j), 1, 0)
-                        j += 1
-                    else:
-                        c0, c1 = self._row_cells(u, c, reach, x0, x1, r)
-                        j, e = start[c0], start[c1]
-                        r += 1
+                if ti.static(replay):
+                    if ok:
+                        k = ti.min(left, ti.static(self.PAIR_BUFFER))
+                        for m in range(k):
+                            buf[m] = pairs.idx[pos + m]
+                        pos += k
+                        left -= k
+                if walk:
+                    while (k < ti.static(self.PAIR_BUFFER)) & ((j < e) | (r < rows)):
+                        if j < e:  # branch-free keep: the test's outcome is random in a disordered set
+                            buf[k] = j
+                            k += ti.select(near(si, src, j), 1, 0)
+                            j += 1
+                        else:
+                            c0, c1 = self._row_cells(u, c, reach, x0, x1, r)
+                            j, e = start[c0], start[c1]
+                            r += 1
+                    if ti.static(record):
+                        if ok:
+                            for m in range(k):
+                                pairs.idx[pos + m] = buf[m]
+                            pos += k
+                            taken += k
                 for m in range(k):
                     hook(si, src, buf[m], acc)
+                more = (j < e) | (r < rows)
+                if ti.static(replay):
+                    more = ti.select(walk, more, left > 0)
+            if ti.static(record):
+                if ok:
+                    pairs.kept[i][s] = taken
 
     @ti.func
     def _row_cells(self, u, c, reach, x0, x1, r):

@@ -74,6 +74,9 @@ class Passes:
         # True: the pairs inside the support collected first, the hooks run over them (for_each_pair;
         # core/tuning.compact_pairs)
         self.compact = bool(compact)
+        # the step's pair list (core/pair_list.py) and the density and force passes' roles in it: "record",
+        # "replay" or "" (none); Simulation sets them before the first compile
+        self.pairs, self.density_role, self.force_role = None, "", ""
         # the density hook is cheap: collecting its pairs pays only where the rows are many and short (adaptive
         # h's per-cell reach: 18-24 -> 16-20 ms at n = 201); with one reach it cost more (implosion n = 81,
         # t = 0.3, one thread: 6.4-7.0 -> 9.1-10.1 ms; benchmarks/NOTES.md, seventeenth session)
@@ -130,12 +133,15 @@ class Passes:
     @ti.func
     def density_loops(self, reals: ti.template(), ghosts: ti.template()):
         self.rho_sum.reset()
+        if ti.static(self.density_role == "record"):
+            self.pairs.prepare_loops(reals)
         ti.loop_config(serialize=self.serial)
         for i in range(reals.n):
             si = self.view(x=reals.x[i], h=reals.h[i])
             acc = self.rho_sum.zero()
             if ti.static(self.compact_density):
-                self.grid.for_each_pair(si.x, reals, ghosts, self._near, self._density_pair_hook, si, acc)
+                self.grid.for_each_listed_pair(i, si.x, reals, ghosts, self._near, self._density_pair_hook, si, acc,
+                                               self.pairs, self.density_role)
             else:
                 self.grid.for_each_candidate(si.x, reals, ghosts, self._density_hook, si, acc, self.pad)
             rho = density_estimate.from_sum(self.energy_density, self.rho_sum.value(acc, "rho"), reals.u[i])
@@ -223,12 +229,15 @@ class Passes:
     @ti.func
     def force_loops(self, reals: ti.template(), ghosts: ti.template()):
         self.force_sum.reset()
+        if ti.static(self.force_role == "record"):
+            self.pairs.prepare_loops(reals)
         ti.loop_config(serialize=self.serial)
         for i in range(reals.n):
             si = self.load(reals, i)
             acc = self.force_sum.zero()
             if ti.static(self.compact):
-                self.grid.for_each_pair(si.x, reals, ghosts, self._near, self._force_pair_hook, si, acc)
+                self.grid.for_each_listed_pair(i, si.x, reals, ghosts, self._near, self._force_pair_hook, si, acc,
+                                               self.pairs, self.force_role)
             else:
                 self.grid.for_each_candidate(si.x, reals, ghosts, self._force_hook, si, acc, self.force_pad)
             reals.a[i] = self.force_sum.value(acc, "a")

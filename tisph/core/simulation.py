@@ -14,6 +14,7 @@ from .box import Box
 from .gradients import GradientPass
 from .failure import FailureCheck
 from .fused_step import FusedStep
+from .pair_list import PairList, pair_list_capacity
 from .integrate import Leapfrog
 from .loops import light_serial, pair_serial
 from ..physics.kernels import make_kernel
@@ -25,6 +26,7 @@ from .tuning import compact_pairs
 from .walls import MirrorWalls
 
 
+PAIR_LIST = True  # the force pass replays the gradient pass's pairs (core/pair_list.py)
 FUSE_STEPS = True  # small N on the CPU: a step in two launches, three in 2D and 3D (core/fused_step.py)
 UNIFORM_H_PATH = True  # one h everywhere, for the whole run: hbar_ij = h_i in the pair passes (passes.py `hbar`)
 
@@ -82,6 +84,7 @@ class Simulation:
                                        serial=pair_serial(self.n, cfg.dim), uniform_h=self.uniform_h,
                                        skip_beyond_support=self.passes.skip, compact=compact)
                           if self.method.needs_gradients else None)
+        self.pairs = self._pair_list(compact) if PAIR_LIST else None
         self._fallbacks = 0  # particles that used the plain SPH gradient (core/gradients.py), summed
         self.integrator = Leapfrog(serial=self.serial)
         self.check = FailureCheck(self.box)
@@ -101,6 +104,21 @@ class Simulation:
         self._prime()
 
     # ------------------------------------------------------------------ neighbours and passes
+    def _pair_list(self, compact):
+        """The step's pair list (core/pair_list.py) if two passes or more collect their pairs: the first records,
+        the later ones replay; None otherwise (one walk a step: nothing to share)."""
+        passes = ([(self.passes, "density_role")] if self.passes.compact_density else []) + \
+            ([(self.gradients, "role")] if self.gradients is not None and compact else []) + \
+            ([(self.passes, "force_role")] if compact else [])
+        if len(passes) < 2:
+            return None
+        pairs = PairList(self.grid, self.n, pair_list_capacity(self.box, self.n, self.kernel.support * self.h_max),
+                         serial=self.serial)
+        for k, (owner, attr) in enumerate(passes):
+            owner.pairs = pairs
+            setattr(owner, attr, "record" if k == 0 else "replay")
+        return pairs
+
     def _support_and_width(self):
         """(largest support, grid key): the key is the (padding, cell width) of the neighbour grid. Constant h:
         (support, None), cells of support / reach. Adaptive h: cells sized for the smallest support, each

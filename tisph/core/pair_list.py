@@ -1,0 +1,96 @@
+"""The pairs of one step, kept by the first pass that collects them and replayed by the later ones.
+
+On the CPU in f64 the costly pair passes collect the pairs inside the support before running their hooks
+(CellGrid.for_each_pair, core/tuning.compact_pairs). That walk (the cell rows, the support test of every
+candidate, the buffer) is about 40 % of a force pass (implosion n = 315, riemann: 21 of 51 ms with the hook
+replaced by one load and add; benchmarks/NOTES.md, nineteenth session). Within a step the positions and h do
+not change between the passes, so every collecting pass keeps the same pairs in the same order: a method with a
+gradient pass (riemann-muscl) walks twice for one set of pairs. Here the first collecting pass stores what its
+walk keeps ("record") and the later ones read it back ("replay"): the same pairs in the same order, so the same
+bits, without the second walk.
+
+Layout, rebuilt every step before the recording pass (`prepare_loops`): particle i owns the slots
+off[i] ... off[i + 1] - 1 of `idx`, as many as its walk has candidates (CellGrid.candidates: an upper bound of
+what it keeps, so a particle's slots never overflow); the recording pass writes its kept reals, then its kept
+ghosts there and their numbers into kept[i]. If the slots of all particles together exceed the capacity (a
+run whose neighbour counts grew past it), the list is marked invalid for the step and every pass walks as
+before: slower, never different. Gather only: each particle writes its own slots.
+"""
+import taichi as ti
+
+
+@ti.data_oriented
+class PairList:
+    def __init__(self, grid, n_real, capacity, serial=False):
+        self.grid = grid
+        self.n_real = int(n_real)
+        self.capacity = int(capacity)
+        self.serial = bool(serial)
+        self.off = ti.field(ti.i32, shape=self.n_real + 1)     # i's slots: off[i] ... off[i + 1] - 1
+        self.kept = ti.Vector.field(2, ti.i32, shape=self.n_real)  # i's kept reals, kept ghosts
+        self.idx = ti.field(ti.i32, shape=max(self.capacity, 1))
+        self.valid = ti.field(ti.i32, shape=())   # 1: this step's pairs fit (record stores, replay reads)
+        self.slots = ti.field(ti.i64, shape=())   # the slots this step needed (all candidates)
+
+    @ti.func
+    def prepare_loops(self, reals: ti.template()):
+        """Each particle's slots from its candidate count (after the binning of reals and ghosts), and `valid`."""
+        ti.loop_config(serialize=self.serial)
+        for i in range(reals.n):
+            self.off[i + 1] = self.candidates(reals.x[i])
+        ti.loop_config(serialize=True)
+        for _ in range(1):
+            total = ti.i64(0)
+            self.off[0] = 0
+            for i in range(reals.n):
+                total += ti.cast(self.off[i + 1], ti.i64)
+                self.off[i + 1] = ti.cast(ti.min(total, ti.i64(2147483647)), ti.i32)
+            self.slots[None] = total
+            self.valid[None] = ti.select(total <= self.capacity, 1, 0)
+
+    @ti.func
+    def candidates(self, xi):
+        """The number of candidates (reals and ghosts) of CellGrid.for_each_pair's walk around xi, row by row as
+        the walk takes them: an upper bound of the pairs it keeps."""
+        g = self.grid
+        c = g.cell_coords(xi)
+        total = 0
+        if ti.static(g.variable_reach):
+            total = self._candidates(xi, c, g.reach_of[g.flat(c)])
+        else:
+            total = self._candidates(xi, c, ti.static(g.reach))
+        return total
+
+    @ti.func
+    def _candidates(self, xi, c, reach):
+        g = self.grid
+        n = g.ncell[None]
+        x0 = ti.max(c[0] - reach, 0)
+        x1 = ti.min(c[0] + reach, n[0] - 1)
+        u = (xi - g.lo[None]) * g.inv_width[None]
+        rows = 1
+        for _ in ti.static(range(g.dim - 1)):
+            rows *= 2 * reach + 1
+        total = 0
+        for r in range(rows):
+            c0, c1 = g._row_cells(u, c, reach, x0, x1, r)
+            total += (g.start[c1] - g.start[c0]) + (g.gstart[c1] - g.gstart[c0])
+        return total
+
+
+# a walk's candidates per kept pair: 2D 1.8-1.9 (implosion n = 101, 85-118 slots a particle), 1.5 with adaptive h (Noh
+# 70^2); 3D 5.5 with adaptive h (Sedov n = 17, cubic spline: 317 slots, 58 pairs)
+CANDIDATES_PER_PAIR = {1: 2.0, 2: 2.0, 3: 6.0}
+GROWTH = 1.5               # room for denser neighbourhoods (the implosion's slots grow 1.38x to t = 0.6 at n = 101)
+MAX_SLOTS = 1 << 28        # at most 1 GiB of slots; beyond, the passes walk
+
+
+def pair_list_capacity(box, n_real, radius):
+    """Slots for a run of n_real particles with support `radius` in `box`: GROWTH x CANDIDATES_PER_PAIR x the pairs of
+    a uniform neighbourhood, n_real / volume x the ball's volume."""
+    import math
+    dim = box.dim
+    volume = math.prod(float(h) - float(l) for l, h in zip(box.lo, box.hi))
+    ball = {1: 2.0 * radius, 2: math.pi * radius ** 2, 3: 4.0 / 3.0 * math.pi * radius ** 3}[dim]
+    per_particle = n_real / volume * ball * CANDIDATES_PER_PAIR[dim]
+    return int(min(MAX_SLOTS, math.ceil(GROWTH * per_particle * n_real)))
