@@ -13,12 +13,12 @@ radius reach cells around the particle touches) it calls `hook(si, src, j, acc)`
 both sets; `hook` does the distance test (branch-free) and accumulates into `acc`. The pair passes call
 `for_each_candidate`, the same loop whose rows may be padded to the CPU's vector block (core/tuning.lane_pad:
 on AVX-512 in f32 and f64 with adaptive h, on AVX2 the force and gradient loops; the hook gets a `valid` flag
-and takes the position from `candidate_x`). On the CPU in f64 from 4000 particles (core/tuning.compact_pairs) the force and
-gradient passes, and with adaptive h the density pass, call `for_each_pair` instead: a cheap test walks the same
+and takes the position from `candidate_x`). On the CPU in f64 from 4000 particles (core/tuning.compact_pairs) the density,
+gradient and force passes call `for_each_pair` instead: a cheap test walks the same
 rows and keeps the pairs inside the support in a small local buffer, and the costly hook then runs over the
 buffer, on about half the candidates and in one long loop (docs/performance.md §2g).
-Where two passes or more of a step collect (a gradient pass, adaptive h's density pass), the first stores what
-it keeps and the later ones replay it instead of walking (`for_each_listed_pair`, core/pair_list.py).
+The first of them in a step (the density pass) stores what it keeps and the later ones replay it instead of
+walking (`for_each_listed_pair`, core/pair_list.py).
 
 Adaptive h (`variable_reach`, every dimension): the cells are sized for the smallest support and every cell has its
 own reach, an exact bound from the supports of the particles around it (core/reach.py, docs/performance.md §2a),

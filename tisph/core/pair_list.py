@@ -1,20 +1,22 @@
 """The pairs of one step, kept by the first pass that collects them and replayed by the later ones.
 
-On the CPU in f64 the costly pair passes collect the pairs inside the support before running their hooks
+On the CPU in f64 the pair passes collect the pairs inside the support before running their hooks
 (CellGrid.for_each_pair, core/tuning.compact_pairs). That walk (the cell rows, the support test of every
 candidate, the buffer) is about 40 % of a force pass (implosion n = 315, riemann: 21 of 51 ms with the hook
 replaced by one load and add; benchmarks/NOTES.md, nineteenth session). Within a step the positions and h do
-not change between the passes, so every collecting pass keeps the same pairs in the same order: a method with a
-gradient pass (riemann-muscl) walks twice for one set of pairs. Here the first collecting pass stores what its
-walk keeps ("record") and the later ones read it back ("replay"): the same pairs in the same order, so the same
-bits, without the second walk.
+not change between the passes, so every collecting pass keeps the same pairs in the same order. Here the first
+(the density pass) stores what its walk keeps ("record") and the later ones (the gradient pass of a
+second-order method, the force pass) read it back ("replay"): the same pairs in the same order, so with IEEE
+arithmetic (exact sums) the same bits, without their walks. (With fast-math, LLVM may contract the replayed
+passes' arithmetic differently: the same to round-off, not always to the bit.) Implosion n = 315, a step:
+riemann 84.9 -> 74.1 ms, classic 70.7 -> 61.5, riemann-muscl 147.5 -> 125.4.
 
 Layout, rebuilt every step before the recording pass (`prepare_loops`): particle i owns the slots
-off[i] ... off[i + 1] - 1 of `idx`, as many as its walk has candidates (CellGrid.candidates: an upper bound of
-what it keeps, so a particle's slots never overflow); the recording pass writes its kept reals, then its kept
-ghosts there and their numbers into kept[i]. If the slots of all particles together exceed the capacity (a
-run whose neighbour counts grew past it), the list is marked invalid for the step and every pass walks as
-before: slower, never different. Gather only: each particle writes its own slots.
+off[i] ... off[i + 1] - 1 of `idx`, as many as its walk has candidates (`candidates`: an upper bound of what it
+keeps, so a particle's slots never overflow); the recording pass writes its kept reals, then its kept ghosts
+there and their numbers into kept[i]. If the slots of all particles together exceed the capacity (a run whose
+neighbour counts grew past it), the list is marked invalid for the step and every pass walks as before: slower,
+never different. Gather only: each particle writes its own slots.
 """
 import taichi as ti
 

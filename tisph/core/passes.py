@@ -77,10 +77,12 @@ class Passes:
         # the step's pair list (core/pair_list.py) and the density and force passes' roles in it: "record",
         # "replay" or "" (none); Simulation sets them before the first compile
         self.pairs, self.density_role, self.force_role = None, "", ""
-        # the density hook is cheap: collecting its pairs pays only where the rows are many and short (adaptive
-        # h's per-cell reach: 18-24 -> 16-20 ms at n = 201); with one reach it cost more (implosion n = 81,
-        # t = 0.3, one thread: 6.4-7.0 -> 9.1-10.1 ms; benchmarks/NOTES.md, seventeenth session)
-        self.compact_density = self.compact and grid.variable_reach
+        # the density pass collects too, as the step's first collecting pass: it records the pairs for the later
+        # passes (core/pair_list.py). Its hook is cheap, so collecting alone cost more than the candidate rows at
+        # constant h (implosion n = 81, t = 0.3, one thread: 6.4-7.0 -> 9.1-10.1 ms; seventeenth session), but the
+        # force pass's walk that it saves is more: n = 315 riemann 84.9 -> 74.1 ms a step, classic 70.7 -> 61.5,
+        # riemann-muscl 139.7 -> 125.4; n = 81 exact sums, one thread 4-8 % (benchmarks/NOTES.md, nineteenth session)
+        self.compact_density = self.compact
         # the neighbour sums (core/sums.py: float, or order-independent fixed point for exact_sums)
         self.rho_sum = PairSums(exact_sums, dict(rho=()))
         self.force_sum = PairSums(exact_sums, dict(a=(dim,), du=()), extra=dict(vsig=self.bits))
