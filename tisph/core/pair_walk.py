@@ -1,0 +1,99 @@
+"""The collected walk of the pair passes (CellGrid's `for_each_pair`; docs/performance.md §2g) and its replay
+from the step's pair list (core/pair_list.py). A mixin of core.neighbours.CellGrid, whose rows it walks
+(`_row_cells`, the cell ranges `start` and `gstart`).
+"""
+import taichi as ti
+
+
+class PairWalk:
+    PAIR_BUFFER = 64  # candidates kept per set before for_each_pair runs its hook over them (any count is exact)
+
+    @ti.func
+    def for_each_pair(self, xi, reals: ti.template(), ghosts: ti.template(), near: ti.template(),
+                      hook: ti.template(), si: ti.template(), acc: ti.template()):
+        """hook(si, src, j, acc) for every candidate j of for_each_neighbour with near(si, src, j) True, in two
+        phases per set: the cheap test `near` walks the rows and keeps the indices that pass in a local buffer
+        of PAIR_BUFFER; when it is full, or the rows are done, the hook runs over the buffer, a loop of pairs
+        only. A costly hook thus runs on the pairs inside the support (about half of the candidates in 2D, docs/
+        performance.md §2g) in one long loop, where the branch-free row loop runs it on every candidate in rows
+        of ~18. Nothing is capped: a full buffer is emptied and the walk goes on where it stopped."""
+        self.for_each_listed_pair(0, xi, reals, ghosts, near, hook, si, acc, None, "")
+
+    @ti.func
+    def for_each_listed_pair(self, i, xi, reals: ti.template(), ghosts: ti.template(), near: ti.template(),
+                             hook: ti.template(), si: ti.template(), acc: ti.template(), pairs: ti.template(),
+                             role: ti.template()):
+        """for_each_pair for real particle i with a core.pair_list.PairList `pairs` (None: none): role "record"
+        also stores the kept indices in i's slots, role "replay" takes them from there instead of walking the
+        rows (where the list is valid: otherwise it walks). The same pairs in the same order either way."""
+        c = self.cell_coords(xi)
+        if ti.static(self.variable_reach):
+            self._pairs(i, xi, c, self.reach_of[self.flat(c)], reals, ghosts, near, hook, si, acc, pairs, role)
+        else:
+            self._pairs(i, xi, c, ti.static(self.reach), reals, ghosts, near, hook, si, acc, pairs, role)
+
+    @ti.func
+    def _pairs(self, i, xi, c, reach, reals: ti.template(), ghosts: ti.template(), near: ti.template(),
+               hook: ti.template(), si: ti.template(), acc: ti.template(), pairs: ti.template(), role: ti.template()):
+        n = self.ncell[None]
+        x0 = ti.max(c[0] - reach, 0)
+        x1 = ti.min(c[0] + reach, n[0] - 1)
+        u = (xi - self.lo[None]) * self.inv_width[None]
+        rows = 1
+        for _ in ti.static(range(self.dim - 1)):
+            rows *= 2 * reach + 1
+        record = ti.static(role == "record")
+        replay = ti.static(role == "replay")
+        listed = ti.static(record or replay)
+        ok = False  # the list holds (replay) or takes (record) this step's pairs
+        pos = 0     # the next slot of i in the list: the kept reals, then the kept ghosts
+        if ti.static(listed):
+            ok = pairs.valid[None] != 0
+            pos = pairs.off[i]
+        for s, src, start in ti.static(((0, reals, self.start), (1, ghosts, self.gstart))):
+            buf = ti.Vector.zero(ti.i32, ti.static(self.PAIR_BUFFER))
+            r, j, e = 0, 0, 0  # the walk's cursor: next row r, candidates j ... e - 1 of the current row
+            left = 0  # replay: indices of this set still to take from the list
+            if ti.static(replay):
+                if ok:
+                    left = pairs.kept[i][s]
+            taken = 0  # record: indices of this set stored
+            walk = True  # replay from a valid list: no walk
+            if ti.static(replay):
+                walk = not ok
+            more = True
+            if ti.static(replay):
+                more = walk | (left > 0)
+            while more:
+                k = 0
+                if ti.static(replay):
+                    if ok:
+                        k = ti.min(left, ti.static(self.PAIR_BUFFER))
+                        for m in range(k):
+                            buf[m] = pairs.idx[pos + m]
+                        pos += k
+                        left -= k
+                if walk:
+                    while (k < ti.static(self.PAIR_BUFFER)) & ((j < e) | (r < rows)):
+                        if j < e:  # branch-free keep: the test's outcome is random in a disordered set
+                            buf[k] = j
+                            k += ti.select(near(si, src, j), 1, 0)
+                            j += 1
+                        else:
+                            c0, c1 = self._row_cells(u, c, reach, x0, x1, r)
+                            j, e = start[c0], start[c1]
+                            r += 1
+                    if ti.static(record):
+                        if ok:
+                            for m in range(k):
+                                pairs.idx[pos + m] = buf[m]
+                            pos += k
+                            taken += k
+                for m in range(k):
+                    hook(si, src, buf[m], acc)
+                more = (j < e) | (r < rows)
+                if ti.static(replay):
+                    more = ti.select(walk, more, left > 0)
+            if ti.static(record):
+                if ok:
+                    pairs.kept[i][s] = taken
