@@ -244,7 +244,7 @@ def collected_and_candidate_states(dim, h_mode, names, steps=3):
     first with the default buffer, CellGrid.for_each_pair, and the first collecting pass's pairs replayed by the
     later ones, core/pair_list.py), "buffer 3" (collected with a buffer of 3: emptied and refilled many times per
     particle), "walked" (collected, every pass walking its rows: no pair list), "list full" (a pair list with
-    one slot: too small for any step, so every pass walks), "rows" (the branch-free candidate rows,
+    about one slot: too small for any step, so every pass walks), "rows" (the branch-free candidate rows,
     for_each_candidate): {name: state}."""
     import dataclasses
     from tisph.core import pair_list, simulation, tuning
@@ -252,13 +252,13 @@ def collected_and_candidate_states(dim, h_mode, names, steps=3):
     from tisph.core.simulation import Simulation
     from support import random_box_state
     out, compact, size = {}, tuning.COMPACT, CellGrid.PAIR_BUFFER
-    listed, slots = simulation.PAIR_LIST, pair_list.MAX_SLOTS
+    listed, growth = simulation.PAIR_LIST, pair_list.GROWTH
     try:
-        ways = {"collected": (True, size, True, slots), "buffer 3": (True, 3, True, slots),
-                "walked": (True, size, False, slots), "list full": (True, size, True, 1),
-                "rows": (False, size, True, slots)}
+        ways = {"collected": (True, size, True, growth), "buffer 3": (True, 3, True, growth),
+                "walked": (True, size, False, growth), "list full": (True, size, True, 1e-9),
+                "rows": (False, size, True, growth)}
         for name in names:
-            on, buf, simulation.PAIR_LIST, pair_list.MAX_SLOTS = ways[name]
+            on, buf, simulation.PAIR_LIST, pair_list.GROWTH = ways[name]
             tuning.COMPACT, CellGrid.PAIR_BUFFER = on, buf
             cfg, state = random_box_state(dim, {1: 200, 2: 16, 3: 7}[dim], seed=11, walls=True, h_spread=0.2,
                                           method="riemann-muscl")
@@ -269,11 +269,11 @@ def collected_and_candidate_states(dim, h_mode, names, steps=3):
             for _ in range(steps):
                 sim.step(sim.dt)
             if sim.pairs is not None:
-                assert int(sim.pairs.valid[None]) == (pair_list.MAX_SLOTS > 1)
+                assert int(sim.pairs.valid[None]) == (name != "list full")
             out[name] = sim.state()
     finally:
         tuning.COMPACT, CellGrid.PAIR_BUFFER = compact, size
-        simulation.PAIR_LIST, pair_list.MAX_SLOTS = listed, slots
+        simulation.PAIR_LIST, pair_list.GROWTH = listed, growth
     return out
 
 

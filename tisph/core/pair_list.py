@@ -84,15 +84,16 @@ class PairList:
 # 70^2); 3D 5.5 with adaptive h (Sedov n = 17, cubic spline: 317 slots, 58 pairs)
 CANDIDATES_PER_PAIR = {1: 2.0, 2: 2.0, 3: 6.0}
 GROWTH = 1.5               # room for denser neighbourhoods (the implosion's slots grow 1.38x to t = 0.6 at n = 101)
-MAX_SLOTS = 1 << 28        # at most 1 GiB of slots; beyond, the passes walk
+MAX_SLOTS = 1 << 28        # at most 1 GiB of slots: a run that would need more gets no list (its passes walk)
 
 
 def pair_list_capacity(box, n_real, radius):
     """Slots for a run of n_real particles with support `radius` in `box`: GROWTH x CANDIDATES_PER_PAIR x the pairs of
-    a uniform neighbourhood, n_real / volume x the ball's volume."""
+    a uniform neighbourhood, n_real / volume x the ball's volume (2D at the default h: ~143 slots, 0.57 kB a
+    particle; 3D with the cubic spline: ~520, 2.1 kB)."""
     import math
     dim = box.dim
     volume = math.prod(float(h) - float(l) for l, h in zip(box.lo, box.hi))
     ball = {1: 2.0 * radius, 2: math.pi * radius ** 2, 3: 4.0 / 3.0 * math.pi * radius ** 3}[dim]
     per_particle = n_real / volume * ball * CANDIDATES_PER_PAIR[dim]
-    return int(min(MAX_SLOTS, math.ceil(GROWTH * per_particle * n_real)))
+    return int(math.ceil(GROWTH * per_particle * n_real))

@@ -14,6 +14,7 @@ from .box import Box
 from .gradients import GradientPass
 from .failure import FailureCheck
 from .fused_step import FusedStep
+from . import pair_list
 from .pair_list import PairList, pair_list_capacity
 from .integrate import Leapfrog
 from .loops import light_serial, pair_serial
@@ -106,14 +107,15 @@ class Simulation:
     # ------------------------------------------------------------------ neighbours and passes
     def _pair_list(self, compact):
         """The step's pair list (core/pair_list.py) if two passes or more collect their pairs: the first records,
-        the later ones replay; None otherwise (one walk a step: nothing to share)."""
+        the later ones replay; None otherwise (one walk a step: nothing to share) and where it would need more than
+        pair_list.MAX_SLOTS."""
         passes = ([(self.passes, "density_role")] if self.passes.compact_density else []) + \
             ([(self.gradients, "role")] if self.gradients is not None and compact else []) + \
             ([(self.passes, "force_role")] if compact else [])
-        if len(passes) < 2:
+        capacity = pair_list_capacity(self.box, self.n, self.kernel.support * self.h_max)
+        if len(passes) < 2 or capacity > pair_list.MAX_SLOTS:
             return None
-        pairs = PairList(self.grid, self.n, pair_list_capacity(self.box, self.n, self.kernel.support * self.h_max),
-                         serial=self.serial)
+        pairs = PairList(self.grid, self.n, capacity, serial=self.serial)
         for k, (owner, attr) in enumerate(passes):
             owner.pairs = pairs
             setattr(owner, attr, "record" if k == 0 else "replay")
