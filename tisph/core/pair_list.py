@@ -80,20 +80,22 @@ class PairList:
         return total
 
 
-# a walk's candidates per kept pair: 2D 1.8-1.9 (implosion n = 101, 85-118 slots a particle), 1.5 with adaptive h (Noh
-# 70^2); 3D 5.5 with adaptive h (Sedov n = 17, cubic spline: 317 slots, 58 pairs)
-CANDIDATES_PER_PAIR = {1: 2.0, 2: 2.0, 3: 6.0}
+# a walk's candidates per kept pair, (constant h, adaptive h): constant h 2D 1.8-1.9 (implosion n = 101: 85-118 slots a
+# particle), 3D about 3 (the rows of 5 x 5 cells of R/2 cover 15.6 R^3 around the ball's 4.2 R^3). Adaptive h (variable
+# reach: cells sized for the smallest support) more, growing with the run's spread of h: Noh 100^2 118 -> 355 slots
+# against 62 pairs a particle by t = 0.6 (5.7), Sedov 104^2 to 256 against 45 (5.7), Sedov 3D n = 20 to 422 against 56 (7.5)
+CANDIDATES_PER_PAIR = {1: (2.0, 6.0), 2: (2.0, 6.0), 3: (4.0, 9.0)}
 GROWTH = 1.5               # room for denser neighbourhoods (the implosion's slots grow 1.38x to t = 0.6 at n = 101)
 MAX_SLOTS = 1 << 28        # at most 1 GiB of slots: a run that would need more gets no list (its passes walk)
 
 
-def pair_list_capacity(box, n_real, radius):
+def pair_list_capacity(box, n_real, radius, variable_reach=False):
     """Slots for a run of n_real particles with support `radius` in `box`: GROWTH x CANDIDATES_PER_PAIR x the pairs of
-    a uniform neighbourhood, n_real / volume x the ball's volume (2D at the default h: ~143 slots, 0.57 kB a
-    particle; 3D with the cubic spline: ~520, 2.1 kB)."""
+    a uniform neighbourhood, n_real / volume x the ball's volume (2D at the implosion's h: ~143 slots, 0.57 kB a
+    particle; Noh 100^2: ~570, 2.3 kB; Sedov 3D: ~780, 3.1 kB)."""
     import math
     dim = box.dim
     volume = math.prod(float(h) - float(l) for l, h in zip(box.lo, box.hi))
     ball = {1: 2.0 * radius, 2: math.pi * radius ** 2, 3: 4.0 / 3.0 * math.pi * radius ** 3}[dim]
-    per_particle = n_real / volume * ball * CANDIDATES_PER_PAIR[dim]
+    per_particle = n_real / volume * ball * CANDIDATES_PER_PAIR[dim][1 if variable_reach else 0]
     return int(math.ceil(GROWTH * per_particle * n_real))

@@ -112,10 +112,11 @@ class Simulation:
         passes = ([(self.passes, "density_role")] if self.passes.compact_density else []) + \
             ([(self.gradients, "role")] if self.gradients is not None and compact else []) + \
             ([(self.passes, "force_role")] if compact else [])
-        capacity = pair_list_capacity(self.box, self.n, self.kernel.support * self.h_max)
+        capacity = pair_list_capacity(self.box, self.n, self.kernel.support * self.h_max, self.variable_reach)
         if len(passes) < 2 or capacity > pair_list.MAX_SLOTS:
             return None
-        pairs = PairList(self.grid, self.n, capacity, serial=self.serial)
+        # its slot count runs as the pair passes do (in parallel but for a very small pair count)
+        pairs = PairList(self.grid, self.n, capacity, serial=pair_serial(self.n, self.dim))
         for k, (owner, attr) in enumerate(passes):
             owner.pairs = pairs
             setattr(owner, attr, "record" if k == 0 else "replay")
