@@ -13,6 +13,10 @@ from ..physics.conduction import conduction_du
 from .tuning import lane_pad, skip_beyond_support
 from .sums import PairSums
 
+# False: the density pass keeps its candidate rows at constant h and records nothing, as before the pair list
+# (benchmarks/ab_pairlist.py compares the two ways)
+DENSITY_COLLECTS = True
+
 
 @ti.func
 def pair_h(si: ti.template(), src: ti.template(), j, uniform: ti.template()):
@@ -82,7 +86,7 @@ class Passes:
         # constant h (implosion n = 81, t = 0.3, one thread: 6.4-7.0 -> 9.1-10.1 ms; seventeenth session), but the
         # force pass's walk that it saves is more: n = 315 riemann 84.9 -> 74.1 ms a step, classic 70.7 -> 61.5,
         # riemann-muscl 139.7 -> 125.4; n = 81 exact sums, one thread 4-8 % (benchmarks/NOTES.md, nineteenth session)
-        self.compact_density = self.compact
+        self.compact_density = self.compact and (DENSITY_COLLECTS or grid.variable_reach)
         # the neighbour sums (core/sums.py: float, or order-independent fixed point for exact_sums)
         self.rho_sum = PairSums(exact_sums, dict(rho=()))
         self.force_sum = PairSums(exact_sums, dict(a=(dim,), du=()), extra=dict(vsig=self.bits))
