@@ -78,8 +78,8 @@ class Passes:
         # True: the pairs inside the support collected first, the hooks run over them (for_each_pair;
         # core/tuning.compact_pairs)
         self.compact = bool(compact)
-        # the step's pair list (core/pair_list.py) and the density and force passes' roles in it: "record",
-        # "replay" or "" (none); Simulation sets them before the first compile
+        # the step's pair list (core/pair_list.py) and the density and force passes' roles in it: "record" (the
+        # density pass, the step's first), "replay" or "" (none); Simulation sets them before the first compile
         self.pairs, self.density_role, self.force_role = None, "", ""
         # the density pass collects too, as the step's first collecting pass: it records the pairs for the later
         # passes (core/pair_list.py). Its hook is cheap, so collecting alone cost more than the candidate rows at
@@ -235,8 +235,6 @@ class Passes:
     @ti.func
     def force_loops(self, reals: ti.template(), ghosts: ti.template()):
         self.force_sum.reset()
-        if ti.static(self.force_role == "record"):
-            self.pairs.prepare_loops(reals)
         ti.loop_config(serialize=self.serial)
         for i in range(reals.n):
             si = self.load(reals, i)

@@ -27,7 +27,7 @@ from .tuning import compact_pairs
 from .walls import MirrorWalls
 
 
-PAIR_LIST = True  # the force pass replays the gradient pass's pairs (core/pair_list.py)
+PAIR_LIST = True  # the step's first collecting pass records its pairs, the later ones replay them (core/pair_list.py)
 FUSE_STEPS = True  # small N on the CPU: a step in two launches, three in 2D and 3D (core/fused_step.py)
 UNIFORM_H_PATH = True  # one h everywhere, for the whole run: hbar_ij = h_i in the pair passes (passes.py `hbar`)
 
