@@ -243,8 +243,7 @@ def collected_and_candidate_states(dim, h_mode, names, steps=3):
     gradient and force passes) stepped `steps` times in each way of `names`: "collected" (the pairs collected
     first with the default buffer, CellGrid.for_each_pair, and the first collecting pass's pairs replayed by the
     later ones, core/pair_list.py), "buffer 3" (collected with a buffer of 3: emptied and refilled many times per
-    particle), "walked" (collected, every pass walking its rows: no pair list), "list full" (a pair list with
-    about one slot: too small for any step, so every pass walks), "rows" (the branch-free candidate rows,
+    particle), "list full" (a pair list with about one slot: too small for any step, so every pass walks), "rows" (the branch-free candidate rows,
     for_each_candidate): {name: state}."""
     import dataclasses
     from tisph.core import pair_list, simulation, tuning
@@ -255,7 +254,7 @@ def collected_and_candidate_states(dim, h_mode, names, steps=3):
     listed, growth = simulation.PAIR_LIST, pair_list.GROWTH
     try:
         ways = {"collected": (True, size, True, growth), "buffer 3": (True, 3, True, growth),
-                "walked": (True, size, False, growth), "list full": (True, size, True, 1e-9),
+                "list full": (True, size, True, 1e-9),
                 "rows": (False, size, True, growth)}
         for name in names:
             on, buf, simulation.PAIR_LIST, pair_list.GROWTH = ways[name]

@@ -52,32 +52,15 @@ class PairList:
 
     @ti.func
     def candidates(self, xi):
-        """The number of candidates (reals and ghosts) of CellGrid.for_each_pair's walk around xi, row by row as
-        the walk takes them: an upper bound of the pairs it keeps."""
-        g = self.grid
-        c = g.cell_coords(xi)
+        """The number of candidates (reals and ghosts) of CellGrid.for_each_pair's walk around xi: the lengths of
+        the rows it takes (CellGrid.for_each_row, the same rows), an upper bound of the pairs it keeps."""
         total = 0
-        if ti.static(g.variable_reach):
-            total = self._candidates(xi, c, g.reach_of[g.flat(c)])
-        else:
-            total = self._candidates(xi, c, ti.static(g.reach))
+        self.grid.for_each_row(xi, None, None, self._row_length, None, total)
         return total
 
     @ti.func
-    def _candidates(self, xi, c, reach):
-        g = self.grid
-        n = g.ncell[None]
-        x0 = ti.max(c[0] - reach, 0)
-        x1 = ti.min(c[0] + reach, n[0] - 1)
-        u = (xi - g.lo[None]) * g.inv_width[None]
-        rows = 1
-        for _ in ti.static(range(g.dim - 1)):
-            rows *= 2 * reach + 1
-        total = 0
-        for r in range(rows):
-            c0, c1 = g._row_cells(u, c, reach, x0, x1, r)
-            total += (g.start[c1] - g.start[c0]) + (g.gstart[c1] - g.gstart[c0])
-        return total
+    def _row_length(self, si: ti.template(), src: ti.template(), s0, s1, acc: ti.template()):
+        acc += s1 - s0
 
 
 # a walk's candidates per kept pair, (constant h, adaptive h): constant h 2D 1.8-1.9 (implosion n = 101: 85-118 slots a

@@ -61,9 +61,7 @@ class PairWalk:
             walk = True  # replay from a valid list: no walk
             if ti.static(replay):
                 walk = not ok
-            more = True
-            if ti.static(replay):
-                more = walk | (left > 0)
+            more = walk | (left > 0)  # a walk always starts (row 0); a replay while indices are left
             while more:
                 k = 0
                 if ti.static(replay):
@@ -91,9 +89,7 @@ class PairWalk:
                             taken += k
                 for m in range(k):
                     hook(si, src, buf[m], acc)
-                more = (j < e) | (r < rows)
-                if ti.static(replay):
-                    more = ti.select(walk, more, left > 0)
+                more = ti.select(walk, (j < e) | (r < rows), left > 0)
             if ti.static(record):
                 if ok:
                     pairs.kept[i][s] = taken
