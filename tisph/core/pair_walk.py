@@ -50,6 +50,19 @@ class PairWalk:
         if ti.static(listed):
             ok = pairs.valid[None] != 0
             pos = pairs.off[i]
+        # The walking passes (record, or no list) at constant reach compute every row's cells once, up front: the
+        # rows' set-ups (a square root each, _ball_range) are then independent and overlap, and both sets walk the
+        # same cells; the walk takes a row's candidates in counted runs. A replaying pass keeps the walk of one
+        # candidate at a time for its fallback (an invalid list): with the counted runs in the same kernel, LLVM
+        # compiled riemann-muscl's replayed force hook ~7 % slower (docs/performance.md §2j).
+        counted = ti.static(not replay)
+        cached = ti.static(counted and not self.variable_reach)
+        nrows = ti.static((2 * self.reach + 1) ** (self.dim - 1) if cached else 1)
+        rc0 = ti.Vector.zero(ti.i32, nrows)  # row q's cells: [rc0[q], rc1[q])
+        rc1 = ti.Vector.zero(ti.i32, nrows)
+        if ti.static(cached):
+            for q in range(nrows):
+                rc0[q], rc1[q] = self._row_cells(u, c, reach, x0, x1, q)
         for s, src, start in ti.static(((0, reals, self.start), (1, ghosts, self.gstart))):
             buf = ti.Vector.zero(ti.i32, ti.static(self.PAIR_BUFFER))
             r, j, e = 0, 0, 0  # the walk's cursor: next row r, candidates j ... e - 1 of the current row
@@ -73,12 +86,24 @@ class PairWalk:
                         left -= k
                 if walk:
                     while (k < ti.static(self.PAIR_BUFFER)) & ((j < e) | (r < rows)):
-                        if j < e:  # branch-free keep: the test's outcome is random in a disordered set
-                            buf[k] = j
-                            k += ti.select(near(si, src, j), 1, 0)
-                            j += 1
+                        # the keep is branch-free: the test's outcome is random in a disordered set
+                        if j < e:
+                            if ti.static(counted):  # a run that cannot overflow the buffer
+                                run = ti.min(e - j, ti.static(self.PAIR_BUFFER) - k)
+                                for q in range(j, j + run):
+                                    buf[k] = q
+                                    k += ti.select(near(si, src, q), 1, 0)
+                                j += run
+                            else:
+                                buf[k] = j
+                                k += ti.select(near(si, src, j), 1, 0)
+                                j += 1
                         else:
-                            c0, c1 = self._row_cells(u, c, reach, x0, x1, r)
+                            c0, c1 = 0, 0
+                            if ti.static(cached):
+                                c0, c1 = rc0[r], rc1[r]
+                            else:
+                                c0, c1 = self._row_cells(u, c, reach, x0, x1, r)
                             j, e = start[c0], start[c1]
                             r += 1
                     if ti.static(record):

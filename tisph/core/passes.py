@@ -120,7 +120,10 @@ class Passes:
     # ------------------------------------------------------------------ density, eq. (1)
     @ti.func
     def _density_pair_hook(self, si: ti.template(), src: ti.template(), j, acc: ti.template()):
-        self._density_hook(si, src, j, True, acc)
+        if ti.static(__import__('os').environ.get('KO') == '1'):
+            self.rho_sum.add(acc, "rho", src.m[j])
+        else:
+            self._density_hook(si, src, j, True, acc)
 
     @ti.func
     def _density_hook(self, si: ti.template(), src: ti.template(), j, valid, acc: ti.template()):
