@@ -7,6 +7,14 @@ import taichi as ti
 
 class PairWalk:
     PAIR_BUFFER = 64  # candidates kept per set before for_each_pair runs its hook over them (any count is exact)
+    # variable reach (adaptive h): the rows cached by a walking pass are those of a reach up to this many cells
+    # per dimension (Noh 100^2 has reaches 2-6, the 2D Sedov blast 4-10); a cell of larger reach walks uncached
+    CACHED_REACH = {1: 0, 2: 8, 3: 4}
+
+    def _cached_rows(self):
+        """How many rows' cells a walking pass computes up front (all of them at constant reach)."""
+        reach = self.CACHED_REACH[self.dim] if self.variable_reach else self.reach
+        return (2 * reach + 1) ** (self.dim - 1)
 
     @ti.func
     def for_each_pair(self, xi, reals: ti.template(), ghosts: ti.template(), near: ti.template(),
@@ -56,13 +64,15 @@ class PairWalk:
         # candidate at a time for its fallback (an invalid list): with the counted runs in the same kernel, LLVM
         # compiled riemann-muscl's replayed force hook ~7 % slower (docs/performance.md §2j).
         counted = ti.static(not replay)
-        cached = ti.static(counted and not self.variable_reach)
-        nrows = ti.static((2 * self.reach + 1) ** (self.dim - 1) if cached else 1)
-        rc0 = ti.Vector.zero(ti.i32, nrows)  # row q's cells: [rc0[q], rc1[q])
-        rc1 = ti.Vector.zero(ti.i32, nrows)
-        if ti.static(cached):
-            for q in range(nrows):
-                rc0[q], rc1[q] = self._row_cells(u, c, reach, x0, x1, q)
+        cap = ti.static(self._cached_rows() if counted else 1)
+        rc0 = ti.Vector.zero(ti.i32, cap)  # row q's cells: [rc0[q], rc1[q])
+        rc1 = ti.Vector.zero(ti.i32, cap)
+        cached = False  # variable reach: a cell whose reach has more rows than the cache walks them uncached
+        if ti.static(counted):
+            cached = rows <= cap
+            if cached:
+                for q in range(rows):
+                    rc0[q], rc1[q] = self._row_cells(u, c, reach, x0, x1, q)
         for s, src, start in ti.static(((0, reals, self.start), (1, ghosts, self.gstart))):
             buf = ti.Vector.zero(ti.i32, ti.static(self.PAIR_BUFFER))
             r, j, e = 0, 0, 0  # the walk's cursor: next row r, candidates j ... e - 1 of the current row
@@ -100,7 +110,7 @@ class PairWalk:
                                 j += 1
                         else:
                             c0, c1 = 0, 0
-                            if ti.static(cached):
+                            if cached:
                                 c0, c1 = rc0[r], rc1[r]
                             else:
                                 c0, c1 = self._row_cells(u, c, reach, x0, x1, r)
