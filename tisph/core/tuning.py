@@ -100,7 +100,7 @@ COMPACT_MIN_PARTICLES = 4000  # below it compact_pairs is False: the collected l
 
 
 def compact_pairs(n):
-    """Whether the pair passes of a run of n particles (in f64) collect the pairs inside the support first and run their
+    """Whether the pair passes of a run of n particles collect the pairs inside the support first and run their
     hooks over them (CellGrid.for_each_pair) instead of the branch-free candidate rows (for_each_candidate).
     On the CPU the hook then runs on about half the candidates, in one long loop instead of rows of ~18
     (2026-12-24, AMD EPYC with AVX2, implosion n = 201, kernel minima: force pass riemann 36 -> 22 ms,
@@ -110,11 +110,13 @@ def compact_pairs(n):
     more than a run of a few thousand particles saves, so only from COMPACT_MIN_PARTICLES on. Not measured on
     an AVX-512 CPU; taken there too. Not on a GPU, where each thread walks its candidates alone and the local
     buffer would live in slow memory: untested there, so the GPU keeps the measured path. `COMPACT` overrides
-    (tests run both). f64 only: in f32 with float sums the rows' vector loop takes 32 candidates a block, and
-    collected it was 2-2.5x slower (N = 1e5, no walls, force pass classic 193 -> 78, riemann 136 -> 85 M pairs/s;
-    in f64 classic 108 -> 110, riemann 75 -> 89)."""
-    from ..backend import current, is_f64
+    (tests run both). f32 too since the walk got cheaper (its rows' cells computed once, docs/performance.md §2j):
+    there the rows' vector loop takes 32 candidates a block with float sums, and before that the collected force
+    pass alone was 2-2.5x slower (N = 1e5, no walls, classic 193 -> 78, riemann 136 -> 85 M pairs/s), but with
+    the cheaper walk and the step's pair list a whole step is faster collected (implosion n = 315, f32, 2 threads:
+    classic 45.5-45.9 -> 39.1-40.5 ms, riemann 64.6-66.5 -> 50.0-50.3; n = 81: riemann-muscl 8.9-9.7 -> 7.3)."""
+    from ..backend import current
     if COMPACT is not None:
         return bool(COMPACT)
     cur = current()
-    return cur is not None and cur["arch"] == "cpu" and is_f64() and n >= COMPACT_MIN_PARTICLES
+    return cur is not None and cur["arch"] == "cpu" and n >= COMPACT_MIN_PARTICLES
