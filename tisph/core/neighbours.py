@@ -13,7 +13,7 @@ radius reach cells around the particle touches) it calls `hook(si, src, j, acc)`
 both sets; `hook` does the distance test (branch-free) and accumulates into `acc`. The pair passes call
 `for_each_candidate`, the same loop whose rows may be padded to the CPU's vector block (core/tuning.lane_pad:
 on AVX-512 in f32 and f64 with adaptive h, on AVX2 the force and gradient loops; the hook gets a `valid` flag
-and takes the position from `candidate_x`). On the CPU in f64 from 4000 particles (core/tuning.compact_pairs) the density,
+and takes the position from `candidate_x`). On the CPU from 4000 particles (core/tuning.compact_pairs) the density,
 gradient and force passes call `for_each_pair` instead: a cheap test walks the same
 rows and keeps the pairs inside the support in a small local buffer, and the costly hook then runs over the
 buffer, on about half the candidates and in one long loop (docs/performance.md §2g).

@@ -1,6 +1,6 @@
 """The pairs of one step, kept by the first pass that collects them and replayed by the later ones.
 
-On the CPU in f64 the pair passes collect the pairs inside the support before running their hooks
+On the CPU (from 4000 particles) the pair passes collect the pairs inside the support before running their hooks
 (CellGrid.for_each_pair, core/tuning.compact_pairs). That walk (the cell rows, the support test of every
 candidate, the buffer) is about 40 % of a force pass (implosion n = 315, riemann: 21 of 51 ms with the hook
 replaced by one load and add; benchmarks/NOTES.md, nineteenth session). Within a step the positions and h do
