@@ -61,11 +61,6 @@ class GradientPass:
         return in_support(self.kernel, si, src, j, self.uniform_h)
 
     @ti.func
-    def _pair_hook(self, si: ti.template(), src: ti.template(), j, acc: ti.template()):
-        x_ij = si.x - src.x[j]
-        self._terms(si, src, j, x_ij, x_ij.dot(x_ij), pair_h(si, src, j, self.uniform_h), acc)
-
-    @ti.func
     def _terms(self, si: ti.template(), src: ti.template(), j, x_ij, r2, hbar, acc: ti.template()):
         fw = self.kernel.f(r2, hbar)  # 0 beyond the support and for j = i
         vf = src.m[j] / src.rho[j] * fw
@@ -103,8 +98,8 @@ class GradientPass:
             si = self.view(x=reals.x[i], v=reals.v[i], rho=reals.rho[i], p=reals.p[i], h=reals.h[i])
             acc = self.sums.zero()
             if ti.static(self.compact):
-                self.grid.for_each_listed_pair(i, si.x, reals, ghosts, self._near, self._pair_hook, si, acc,
-                                               self.pairs, self.role)
+                self.grid.for_each_listed_pair(i, si.x, reals, ghosts, self._near, self._hook, si, acc,
+                                               self.pairs, self.role, self.pad)
             else:
                 self.grid.for_each_candidate(si.x, reals, ghosts, self._hook, si, acc, self.pad)
             m = self._symmetric(self.sums.value(acc, "m"))

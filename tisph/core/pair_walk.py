@@ -4,6 +4,8 @@ from the step's pair list (core/pair_list.py). A mixin of core.neighbours.CellGr
 """
 import taichi as ti
 
+from . import tuning
+
 
 class PairWalk:
     PAIR_BUFFER = 64  # candidates kept per set before for_each_pair runs its hook over them (any count is exact)
@@ -18,31 +20,36 @@ class PairWalk:
 
     @ti.func
     def for_each_pair(self, xi, reals: ti.template(), ghosts: ti.template(), near: ti.template(),
-                      hook: ti.template(), si: ti.template(), acc: ti.template()):
-        """hook(si, src, j, acc) for every candidate j of for_each_neighbour with near(si, src, j) True, in two
-        phases per set: the cheap test `near` walks the rows and keeps the indices that pass in a local buffer
+                      hook: ti.template(), si: ti.template(), acc: ti.template(), pad: ti.template()):
+        """hook(si, src, j, True, acc) for every candidate j of for_each_neighbour with near(si, src, j) True, in
+        two phases per set: the cheap test `near` walks the rows and keeps the indices that pass in a local buffer
         of PAIR_BUFFER; when it is full, or the rows are done, the hook runs over the buffer, a loop of pairs
         only. A costly hook thus runs on the pairs inside the support (about half of the candidates in 2D, docs/
         performance.md §2g) in one long loop, where the branch-free row loop runs it on every candidate in rows
-        of ~18. Nothing is capped: a full buffer is emptied and the walk goes on where it stopped."""
-        self.for_each_listed_pair(0, xi, reals, ghosts, near, hook, si, acc, None, "")
+        of ~18. Nothing is capped: a full buffer is emptied and the walk goes on where it stopped. `pad` > 1
+        rounds each run of the hook up to a multiple of `pad` (tuning.lane_pad, tuning.min_padded_remainder) with
+        lanes hook(si, src, j, False, acc) that must add exact zeros (the for_each_candidate hooks place them far
+        away): LLVM's vector loop then takes the run whole instead of leaving its remainder to the scalar loop
+        (docs/performance.md §2k)."""
+        self.for_each_listed_pair(0, xi, reals, ghosts, near, hook, si, acc, None, "", pad)
 
     @ti.func
     def for_each_listed_pair(self, i, xi, reals: ti.template(), ghosts: ti.template(), near: ti.template(),
                              hook: ti.template(), si: ti.template(), acc: ti.template(), pairs: ti.template(),
-                             role: ti.template()):
+                             role: ti.template(), pad: ti.template()):
         """for_each_pair for real particle i with a core.pair_list.PairList `pairs` (None: none): role "record"
         also stores the kept indices in i's slots, role "replay" takes them from there instead of walking the
         rows (where the list is valid: otherwise it walks). The same pairs in the same order either way."""
         c = self.cell_coords(xi)
         if ti.static(self.variable_reach):
-            self._pairs(i, xi, c, self.reach_of[self.flat(c)], reals, ghosts, near, hook, si, acc, pairs, role)
+            self._pairs(i, xi, c, self.reach_of[self.flat(c)], reals, ghosts, near, hook, si, acc, pairs, role, pad)
         else:
-            self._pairs(i, xi, c, ti.static(self.reach), reals, ghosts, near, hook, si, acc, pairs, role)
+            self._pairs(i, xi, c, ti.static(self.reach), reals, ghosts, near, hook, si, acc, pairs, role, pad)
 
     @ti.func
     def _pairs(self, i, xi, c, reach, reals: ti.template(), ghosts: ti.template(), near: ti.template(),
-               hook: ti.template(), si: ti.template(), acc: ti.template(), pairs: ti.template(), role: ti.template()):
+               hook: ti.template(), si: ti.template(), acc: ti.template(), pairs: ti.template(), role: ti.template(),
+               pad: ti.template()):
         n = self.ncell[None]
         x0 = ti.max(c[0] - reach, 0)
         x1 = ti.min(c[0] + reach, n[0] - 1)
@@ -74,7 +81,7 @@ class PairWalk:
                 for q in range(rows):
                     rc0[q], rc1[q] = self._row_cells(u, c, reach, x0, x1, q)
         for s, src, start in ti.static(((0, reals, self.start), (1, ghosts, self.gstart))):
-            buf = ti.Vector.zero(ti.i32, ti.static(self.PAIR_BUFFER))
+            buf = ti.Vector.zero(ti.i32, ti.static(self.PAIR_BUFFER + max(pad, 1) - 1))
             r, j, e = 0, 0, 0  # the walk's cursor: next row r, candidates j ... e - 1 of the current row
             left = 0  # replay: indices of this set still to take from the list
             if ti.static(replay):
@@ -122,8 +129,15 @@ class PairWalk:
                                 pairs.idx[pos + m] = buf[m]
                             pos += k
                             taken += k
-                for m in range(k):
-                    hook(si, src, buf[m], acc)
+                kk = k  # k kept pairs, then up to a whole vector block of padding lanes (valid False)
+                if ti.static(pad > 1):
+                    rem = k & (pad - 1)
+                    if rem >= ti.static(tuning.min_padded_remainder(pad)):
+                        kk = k + pad - rem
+                        for m in range(k, kk):
+                            buf[m] = buf[0]  # any kept index: its lane is placed far away and adds exact zeros
+                for m in range(kk):
+                    hook(si, src, buf[m], m < k, acc)
                 more = ti.select(walk, (j < e) | (r < rows), left > 0)
             if ti.static(record):
                 if ok:

@@ -119,13 +119,6 @@ class Passes:
 
     # ------------------------------------------------------------------ density, eq. (1)
     @ti.func
-    def _density_pair_hook(self, si: ti.template(), src: ti.template(), j, acc: ti.template()):
-        if ti.static(__import__('os').environ.get('KO') == '1'):
-            self.rho_sum.add(acc, "rho", src.m[j])
-        else:
-            self._density_hook(si, src, j, True, acc)
-
-    @ti.func
     def _density_hook(self, si: ti.template(), src: ti.template(), j, valid, acc: ti.template()):
         d = si.x - self.grid.candidate_x(si.x, src, j, valid)
         wgt = src.m[j]
@@ -149,8 +142,8 @@ class Passes:
             si = self.view(x=reals.x[i], h=reals.h[i])
             acc = self.rho_sum.zero()
             if ti.static(self.compact_density):
-                self.grid.for_each_listed_pair(i, si.x, reals, ghosts, self._near, self._density_pair_hook, si, acc,
-                                               self.pairs, self.density_role)
+                self.grid.for_each_listed_pair(i, si.x, reals, ghosts, self._near, self._density_hook, si, acc,
+                                               self.pairs, self.density_role, 1)
             else:
                 self.grid.for_each_candidate(si.x, reals, ghosts, self._density_hook, si, acc, self.pad)
             rho = density_estimate.from_sum(self.energy_density, self.rho_sum.value(acc, "rho"), reals.u[i])
@@ -232,10 +225,6 @@ class Passes:
         return in_support(self.kernel, si, src, j, self.uniform_h)
 
     @ti.func
-    def _force_pair_hook(self, si: ti.template(), src: ti.template(), j, acc: ti.template()):
-        self._force_terms(si, src, j, src.x[j], acc)
-
-    @ti.func
     def force_loops(self, reals: ti.template(), ghosts: ti.template()):
         self.force_sum.reset()
         ti.loop_config(serialize=self.serial)
@@ -243,8 +232,8 @@ class Passes:
             si = self.load(reals, i)
             acc = self.force_sum.zero()
             if ti.static(self.compact):
-                self.grid.for_each_listed_pair(i, si.x, reals, ghosts, self._near, self._force_pair_hook, si, acc,
-                                               self.pairs, self.force_role)
+                self.grid.for_each_listed_pair(i, si.x, reals, ghosts, self._near, self._force_hook, si, acc,
+                                               self.pairs, self.force_role, self.force_pad)
             else:
                 self.grid.for_each_candidate(si.x, reals, ghosts, self._force_hook, si, acc, self.force_pad)
             reals.a[i] = self.force_sum.value(acc, "a")
