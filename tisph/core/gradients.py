@@ -18,7 +18,7 @@ Gather only (docs/design.md rule 8): no atomics on floats, bitwise deterministic
 """
 import taichi as ti
 
-from .tuning import lane_pad
+from .tuning import collected_pad, lane_pad
 from .passes import in_support, may_interact, pair_h
 from .sums import PairSums
 
@@ -33,6 +33,7 @@ class GradientPass:
         self.uniform_h = bool(uniform_h)  # one h for every particle and the whole run (passes.pair_h)
         self.serial = bool(serial)  # a very small pair count on the CPU: serial (core/loops.py)
         self.pad = lane_pad(grid, "gradient", exact_sums)  # candidate rows padded to the vector width (core/tuning.py)
+        self.collected_pad = collected_pad(grid, "gradient", exact_sums)  # the same for for_each_pair's runs
         self.compact = bool(compact)  # the pairs collected first, the sums run over them (for_each_pair)
         # the step's pair list (core/pair_list.py) and this pass's role in it: "record", "replay" or "" (none);
         # Simulation sets them before the first compile
@@ -99,7 +100,7 @@ class GradientPass:
             acc = self.sums.zero()
             if ti.static(self.compact):
                 self.grid.for_each_listed_pair(i, si.x, reals, ghosts, self._near, self._hook, si, acc,
-                                               self.pairs, self.role, self.pad)
+                                               self.pairs, self.role, self.collected_pad)
             else:
                 self.grid.for_each_candidate(si.x, reals, ghosts, self._hook, si, acc, self.pad)
             m = self._symmetric(self.sums.value(acc, "m"))

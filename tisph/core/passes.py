@@ -10,7 +10,7 @@ import taichi as ti
 from ..backend import float_bits_int
 from ..physics import density as density_estimate
 from ..physics.conduction import conduction_du
-from .tuning import lane_pad, skip_beyond_support
+from .tuning import collected_pad, lane_pad, skip_beyond_support
 from .sums import PairSums
 
 # False: the density pass keeps its candidate rows at constant h and records nothing, as before the pair list
@@ -73,6 +73,7 @@ class Passes:
         self.bits = float_bits_int()
         # candidate rows padded to the vector width on the CPU, the padding lanes placed far away (core/tuning.py)
         self.pad, self.force_pad = lane_pad(grid, "density", exact_sums), lane_pad(grid, "force", exact_sums)
+        self.collected_force_pad = collected_pad(grid, "force", exact_sums)  # the same for for_each_pair's runs
         # a costly hook: test the support first, where that is faster (core/tuning.py)
         self.skip = skip_beyond_support(method)
         # True: the pairs inside the support collected first, the hooks run over them (for_each_pair;
@@ -233,7 +234,7 @@ class Passes:
             acc = self.force_sum.zero()
             if ti.static(self.compact):
                 self.grid.for_each_listed_pair(i, si.x, reals, ghosts, self._near, self._force_hook, si, acc,
-                                               self.pairs, self.force_role, self.force_pad)
+                                               self.pairs, self.force_role, self.collected_force_pad)
             else:
                 self.grid.for_each_candidate(si.x, reals, ghosts, self._force_hook, si, acc, self.force_pad)
             reals.a[i] = self.force_sum.value(acc, "a")

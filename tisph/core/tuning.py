@@ -73,6 +73,17 @@ def lane_pad(grid, loop, exact_sums=False):
     return lanes if loop == "force" else 2 * lanes
 
 
+def collected_pad(grid, loop, exact_sums=False):
+    """The multiple that CellGrid.for_each_pair rounds each run of its hook over the collected pairs up to (1:
+    none): lane_pad's, at constant h. LLVM runs the hook loop in vector blocks of VF x UF pairs (16 for the f64
+    force and gradient loops on AVX2) and the rest one pair at a time; padded with lanes that add exact zeros,
+    riemann's force pass at n = 315 went 34.1 -> 29.4 ms, classic's 22.4 -> 19.4 (float sums, 2 threads;
+    docs/performance.md §2k). With adaptive h (variable reach) it was slower (Noh 100^2, t = 0.3, one thread, a
+    step: riemann 21.1 ms unpadded, 21.0 / 23.8 / 24.6 padded to 4 / 8 / 16; riemann-muscl 33.4 against 35.5-37.2),
+    so none there. The density loop is not padded (lane_pad: its loop has a vector remainder)."""
+    return 1 if grid.variable_reach else lane_pad(grid, loop, exact_sums)
+
+
 def min_padded_remainder(pad):
     """The shortest remainder (row length mod `pad`) that for_each_candidate pads up to `pad`; shorter ones run
     one candidate at a time. AVX-512: 1 (every row padded, as measured there). Other CPUs: pad / 4 (4 of 16):
