@@ -65,9 +65,9 @@ class PairWalk:
         if ti.static(listed):
             ok = pairs.valid[None] != 0
             pos = pairs.off[i]
-        # The walking passes (record, or no list) at constant reach compute every row's cells once, up front: the
-        # rows' set-ups (a square root each, _ball_range) are then independent and overlap, and both sets walk the
-        # same cells; the walk takes a row's candidates in counted runs. A replaying pass keeps the walk of one
+        # The walking passes (record, or no list) compute every row's cells once, up front (with adaptive h up to
+        # CACHED_REACH): the rows' set-ups (a square root each, _ball_range) are then independent and overlap, and
+        # both sets walk the same cells; the walk takes a row's candidates in counted runs. A replaying pass keeps the walk of one
         # candidate at a time for its fallback (an invalid list): with the counted runs in the same kernel, LLVM
         # compiled riemann-muscl's replayed force hook ~7 % slower (docs/performance.md §2j).
         counted = ti.static(not replay)
