@@ -243,8 +243,8 @@ def collected_and_candidate_states(dim, h_mode, names, steps=3):
     gradient and force passes) stepped `steps` times in each way of `names`: "collected" (the pairs collected
     first with the default buffer, CellGrid.for_each_pair, and the first collecting pass's pairs replayed by the
     later ones, core/pair_list.py), "buffer 3" (collected with a buffer of 3: emptied and refilled many times per
-    particle), "list full" (a pair list with about one slot: too small for any step, so every pass walks), "rows" (the branch-free candidate rows,
-    for_each_candidate): {name: state}."""
+    particle), "list full" (a pair list with about one slot: too small for any step, so every pass walks), "rows"
+    (the branch-free candidate rows, for_each_candidate): {name: state}."""
     import dataclasses
     from tisph.core import pair_list, simulation, tuning
     from tisph.core.neighbours import CellGrid

@@ -66,7 +66,8 @@ class PairList:
 # a walk's candidates per kept pair, (constant h, adaptive h): constant h 2D 1.8-1.9 (implosion n = 101: 85-118 slots a
 # particle), 3D about 3 (the rows of 5 x 5 cells of R/2 cover 15.6 R^3 around the ball's 4.2 R^3). Adaptive h (variable
 # reach: cells sized for the smallest support) more, growing with the run's spread of h: Noh 100^2 118 -> 355 slots
-# against 62 pairs a particle by t = 0.6 (5.7), Sedov 104^2 to 256 against 45 (5.7), Sedov 3D n = 20 to 422 against 56 (7.5)
+# against 62 pairs a particle by t = 0.6 (5.7), Sedov 104^2 to 256 against 45 (5.7), Sedov 3D n = 20 to 422 against
+# 56 (7.5)
 CANDIDATES_PER_PAIR = {1: (2.0, 6.0), 2: (2.0, 6.0), 3: (4.0, 9.0)}
 GROWTH = 1.5               # room for denser neighbourhoods (the implosion's slots grow 1.38x to t = 0.6 at n = 101)
 MAX_SLOTS = 1 << 28        # at most 1 GiB of slots: a run that would need more gets no list (its passes walk)

@@ -4,8 +4,6 @@ from the step's pair list (core/pair_list.py). A mixin of core.neighbours.CellGr
 """
 import taichi as ti
 
-from . import tuning
-
 
 class PairWalk:
     PAIR_BUFFER = 64  # candidates kept per set before for_each_pair runs its hook over them (any count is exact)
@@ -27,7 +25,7 @@ class PairWalk:
         only. A costly hook thus runs on the pairs inside the support (about half of the candidates in 2D, docs/
         performance.md §2g) in one long loop, where the branch-free row loop runs it on every candidate in rows
         of ~18. Nothing is capped: a full buffer is emptied and the walk goes on where it stopped. `pad` > 1
-        rounds each run of the hook up to a multiple of `pad` (tuning.lane_pad, tuning.min_padded_remainder) with
+        rounds each run of the hook up to a multiple of `pad` (CellGrid.padded, tuning.collected_pad) with
         lanes hook(si, src, j, False, acc) that must add exact zeros (the for_each_candidate hooks place them far
         away): LLVM's vector loop then takes the run whole instead of leaving its remainder to the scalar loop
         (docs/performance.md §2k)."""
@@ -67,9 +65,9 @@ class PairWalk:
             pos = pairs.off[i]
         # The walking passes (record, or no list) compute every row's cells once, up front (with adaptive h up to
         # CACHED_REACH): the rows' set-ups (a square root each, _ball_range) are then independent and overlap, and
-        # both sets walk the same cells; the walk takes a row's candidates in counted runs. A replaying pass keeps the walk of one
-        # candidate at a time for its fallback (an invalid list): with the counted runs in the same kernel, LLVM
-        # compiled riemann-muscl's replayed force hook ~7 % slower (docs/performance.md §2j).
+        # both sets walk the same cells; the walk takes a row's candidates in counted runs. A replaying pass keeps
+        # the walk of one candidate at a time for its fallback (an invalid list): with the counted runs in the
+        # same kernel, LLVM compiled riemann-muscl's replayed force hook ~7 % slower (docs/performance.md §2j).
         counted = ti.static(not replay)
         cap = ti.static(self._cached_rows() if counted else 1)
         rc0 = ti.Vector.zero(ti.i32, cap)  # row q's cells: [rc0[q], rc1[q])
@@ -129,13 +127,9 @@ class PairWalk:
                                 pairs.idx[pos + m] = buf[m]
                             pos += k
                             taken += k
-                kk = k  # k kept pairs, then up to a whole vector block of padding lanes (valid False)
-                if ti.static(pad > 1):
-                    rem = k & (pad - 1)
-                    if rem >= ti.static(tuning.min_padded_remainder(pad)):
-                        kk = k + pad - rem
-                        for m in range(k, kk):
-                            buf[m] = buf[0]  # any kept index: its lane is placed far away and adds exact zeros
+                kk = self.padded(k, pad)  # k kept pairs, then the padding lanes (valid False) of a vector block
+                for m in range(k, kk):
+                    buf[m] = buf[0]  # any kept index: its lane is placed far away and adds exact zeros
                 for m in range(kk):
                     hook(si, src, buf[m], m < k, acc)
                 more = ti.select(walk, (j < e) | (r < rows), left > 0)
