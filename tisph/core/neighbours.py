@@ -226,18 +226,6 @@ class CellGrid(VariableReach, PairWalk):
         self._cells(xi, reals, ghosts, hook, si, acc, False, 0)
 
     @ti.func
-    def padded(self, k, pad: ti.template()):
-        """k lanes rounded up to a multiple of `pad` (a power of two; 1: none) where the remainder is at least
-        tuning.min_padded_remainder(pad): a shorter one is left to the vector loop's scalar remainder. The rule
-        of the candidate rows (for_each_candidate) and of the collected pairs' runs (for_each_pair)."""
-        out = k
-        if ti.static(pad > 1):
-            rem = k & (pad - 1)
-            if rem >= ti.static(tuning.min_padded_remainder(pad)):
-                out = k + pad - rem
-        return out
-
-    @ti.func
     def _row_cells(self, u, c, reach, x0, x1, r):
         """[c0, c1): the flat indices of the cells of row number r (0 <= r < (2 reach + 1)^(dim-1), the last axis
         fastest) around cell c that the ball of the particle at u (cell units) touches (`_ball_range`); c0 = c1 = 0
@@ -299,8 +287,10 @@ class CellGrid(VariableReach, PairWalk):
                             hook(si, src, s0, s1, acc)
                     else:
                         end = s1
-                        if ti.static(pad > 1):  # never past the set's last particle
-                            end = ti.min(s0 + self.padded(s1 - s0, pad), start[ncells])
+                        if ti.static(pad > 1):  # a remainder padded to a whole vector block, unless it is short
+                            rem = (s1 - s0) & (pad - 1)
+                            if rem >= ti.static(tuning.min_padded_remainder(pad)):
+                                end = ti.min(s1 + pad - rem, start[ncells])
                         for j in range(s0, end):
                             if ti.static(not masked):
                                 hook(si, src, j, acc)

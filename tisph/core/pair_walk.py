@@ -4,6 +4,8 @@ from the step's pair list (core/pair_list.py). A mixin of core.neighbours.CellGr
 """
 import taichi as ti
 
+from . import tuning
+
 
 class PairWalk:
     PAIR_BUFFER = 64  # candidates kept per set before for_each_pair runs its hook over them (any count is exact)
@@ -25,7 +27,7 @@ class PairWalk:
         only. A costly hook thus runs on the pairs inside the support (about half of the candidates in 2D, docs/
         performance.md §2g) in one long loop, where the branch-free row loop runs it on every candidate in rows
         of ~18. Nothing is capped: a full buffer is emptied and the walk goes on where it stopped. `pad` > 1
-        rounds each run of the hook up to a multiple of `pad` (CellGrid.padded, tuning.collected_pad) with
+        rounds each run of the hook up to a multiple of `pad` (tuning.collected_pad, min_padded_remainder) with
         lanes hook(si, src, j, False, acc) that must add exact zeros (the for_each_candidate hooks place them far
         away): LLVM's vector loop then takes the run whole instead of leaving its remainder to the scalar loop
         (docs/performance.md §2k)."""
@@ -127,9 +129,16 @@ class PairWalk:
                                 pairs.idx[pos + m] = buf[m]
                             pos += k
                             taken += k
-                kk = self.padded(k, pad)  # k kept pairs, then the padding lanes (valid False) of a vector block
-                for m in range(k, kk):
-                    buf[m] = buf[0]  # any kept index: its lane is placed far away and adds exact zeros
+                # k kept pairs, then up to a whole vector block of padding lanes (valid False); the rule of the
+                # candidate rows (neighbours.py `_rows`), written out here: through a shared ti.func returning the
+                # padded count, riemann's force pass at n = 315 compiled 25 % slower (30 -> 38 ms)
+                kk = k
+                if ti.static(pad > 1):
+                    rem = k & (pad - 1)
+                    if rem >= ti.static(tuning.min_padded_remainder(pad)):
+                        kk = k + pad - rem
+                        for m in range(k, kk):
+                            buf[m] = buf[0]  # any kept index: its lane is placed far away and adds exact zeros
                 for m in range(kk):
                     hook(si, src, buf[m], m < k, acc)
                 more = ti.select(walk, (j < e) | (r < rows), left > 0)
