@@ -14,7 +14,10 @@ pass 97 -> 51 ms without it), but padding to the block LLVM actually uses there 
 interleaved, read from the optimized IR) is faster in every scene measured (2026-12-23: implosion riemann f64
 exact sums a step -20 %, adaptive h -27 %, Sedov 2D -30 %, 3D -22 %, 1D shock tube -30 %; benchmarks/NOTES.md,
 twelfth session). So the CPU's vector unit picks them: AVX-512 takes the Xeon's choices, any other CPU the
-EPYC's. `WIDE` overrides the detection (tests run both paths on any machine).
+EPYC's. An AMD EPYC with AVX-512 (Zen 5, 2026-12-24) takes the Xeon's padding, measured faster there too (f32,
+float sums, n = 315, a step: classic 23.5 -> 20.7 ms, riemann 29.4 -> 25.8, riemann-muscl 54.1 -> 44.7; Noh 100^2
+riemann 10.6 -> 7.8), but not the skip, which was 1.6-2.7x slower there: the skip follows the vendor as well
+(skip_beyond_support). `WIDE` overrides the detection of both (tests run both paths on any machine).
 """
 import functools
 
@@ -25,15 +28,28 @@ MIN_REMAINDER = None  # overrides min_padded_remainder (experiments, tests); Non
 
 
 @functools.lru_cache(maxsize=1)
-def _has_avx512():
+def _cpuinfo():
+    """(vendor_id, flags) of the first CPU in /proc/cpuinfo; ("", set()) where there is none (not Linux)."""
+    vendor, flags = "", set()
     try:
         with open("/proc/cpuinfo") as f:
             for line in f:
-                if line.startswith("flags"):
-                    return "avx512f" in line.split()
-    except OSError:  # not Linux: no flags to read
+                if line.startswith("vendor_id") and not vendor:
+                    vendor = line.split(":", 1)[1].strip()
+                elif line.startswith("flags"):
+                    flags = set(line.split(":", 1)[1].split())
+                    break
+    except OSError:
         pass
-    return False
+    return vendor, flags
+
+
+def _has_avx512():
+    return "avx512f" in _cpuinfo()[1]
+
+
+def _is_amd():
+    return _cpuinfo()[0] == "AuthenticAMD"
 
 
 def wide_vectors():
@@ -97,14 +113,21 @@ def min_padded_remainder(pad):
 def skip_beyond_support(method):
     """Whether the force and gradient passes test the support before `method`'s pair hook: the method's
     `heavy_pair` if it is True or False, and for None (a costly hook) where that was measured faster or not
-    measured otherwise: a CPU with AVX-512 (module docstring), a GPU (each thread skips the loads of the
-    candidates it does not keep, as before this module)."""
+    measured otherwise: an Intel CPU with AVX-512 (module docstring), a GPU (each thread skips the loads of the
+    candidates it does not keep, as before this module). Not on AMD CPUs, with or without AVX-512: on an AMD
+    EPYC with AVX-512 (Zen 5, family 26; 2026-12-24) the skip made riemann-muscl's step at n = 315 2.1x slower
+    with exact sums (100 -> 207 ms), 1.75x with float sums (82 -> 143 ms), 2.7x in f32 (45 -> 123 ms), and its
+    Noh 100^2 step 1.6x slower (14.0 -> 22.3 ms; benchmarks/NOTES.md, twenty-first session)."""
     from ..backend import current
     heavy = method.heavy_pair
     if heavy is not None:
         return bool(heavy)
     cur = current()
-    return cur is None or cur["arch"] != "cpu" or wide_vectors()
+    if cur is None or cur["arch"] != "cpu":
+        return True
+    if WIDE is not None:
+        return bool(WIDE)
+    return _has_avx512() and not _is_amd()
 
 
 COMPACT_MIN_PARTICLES = 4000  # below it compact_pairs is False: the collected loops compile ~2-3 s longer
