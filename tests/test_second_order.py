@@ -278,3 +278,61 @@ def test_self_image_pair_is_riemanns_wall_problem(cpu64):
         assert np.array_equal(n, n0)
         assert np.allclose(dv, dv0, rtol=0, atol=1e-12 * np.abs(dv0).max()), method
         assert np.allclose(du, du0, rtol=0, atol=1e-12 * np.abs(du0).max()), method
+
+
+@ti.data_oriented
+class CorrectedGradientProbe:
+    """Over each real particle's pairs (reals and ghosts) of a riemann-muscl-cg simulation: the smallest
+    (dv_cg - dv_muscl) . x_ij / r of the two methods' pair hooks on the same pair views, relative to |dv_muscl|,
+    and the number of pairs whose two forces differ (where the corrected gradient acts)."""
+
+    def __init__(self, sim):
+        from tisph.physics.methods.riemann_muscl import RiemannMUSCL
+        m = sim.method
+        self.sim = sim
+        self.plain = RiemannMUSCL(dim=m.dim, eos=m.eos, alpha=m.alpha, beta=m.beta, impedance=m.impedance)
+        self.lowest = ti.field(float, shape=sim.n)
+        self.differ = ti.field(ti.i32, shape=sim.n)
+
+    @ti.func
+    def hook(self, si: ti.template(), src: ti.template(), j, acc: ti.template()):
+        sj = self.sim.passes.load(src, j)
+        x_ij = si.x - sj.x
+        r2 = x_ij.dot(x_ij)
+        if r2 > 0.0:
+            hbar = self.sim.passes.hbar(si, src, j)
+            inv_r = 1.0 / ti.sqrt(r2)
+            fw = self.sim.kernel.f_inv_r(r2, inv_r, hbar)
+            if fw != 0.0:
+                dv_cg, _ = self.sim.method.force_pair(si, sj, x_ij, r2, inv_r, hbar, fw)
+                dv_m, _ = self.plain.force_pair(si, sj, x_ij, r2, inv_r, hbar, fw)
+                scale = dv_m.norm()
+                if scale > 0.0:
+                    acc.lowest = ti.min(acc.lowest, (dv_cg - dv_m).dot(x_ij) * inv_r / scale)
+                    if (dv_cg - dv_m).norm() > 1e-9 * scale:
+                        acc.differ += 1
+
+    @ti.kernel
+    def run(self, reals: ti.template(), ghosts: ti.template()):
+        for i in range(reals.n):
+            si = self.sim.passes.load(reals, i)
+            acc = ti.Struct(lowest=1e30, differ=0)
+            self.sim.grid.for_each_neighbour(si.x, reals, ghosts, self.hook, si, acc)
+            self.lowest[i], self.differ[i] = acc.lowest, acc.differ
+
+
+def test_corrected_gradient_never_weakens_the_pair_repulsion(cpu64):
+    # Given particles moving in all directions, with random densities, pressures and smoothing lengths, in a
+    # walled 2D box, and each pair's riemann-muscl-cg and riemann-muscl terms from the same pair views,
+    from support import random_box_state
+    cfg, state = random_box_state(2, 12, seed=5, walls=True, h_spread=0.2)
+    sim = Simulation(cfg, state, method="riemann-muscl-cg")
+    probe = CorrectedGradientProbe(sim)
+    probe.run(sim.reals, sim.ghosts)
+    lowest, differ = probe.lowest.to_numpy(), probe.differ.to_numpy()
+    # Then the corrected gradient acts (the two forces differ in many pairs) but never shortens the pair's
+    # repulsion along the line of centres below the plain kernel gradient's (docs/second_order.md S12): with
+    # it a pair of mirror particles in the compressed corner gas came to 0.194 dx at n = 321. The bound is
+    # round-off (the two hooks' arithmetic differs, 1e-12 of the force).
+    assert differ.sum() > 100
+    assert lowest.min() > -1e-12

@@ -8,6 +8,8 @@ kernels; simd = branch-free, vectorised). Checks both against a cKDTree referenc
 
   python benchmarks/limit/sph_c.py --n 100000 --dtype f64 --kernel gauss
   python benchmarks/limit/sph_c.py --n 1000000 --dtype f32 --kernel cubic --vecwidth 512
+  python benchmarks/limit/sph_c.py --march x86-64 --vecwidth 128   # SSE2 only: what Taichi's JIT targets on
+                                                                  # a CPU its LLVM 15 does not know (docs/performance.md §2l)
 
 The shared library is built in the temp dir (tisph_limit_build/), never inside the repository.
 """
@@ -28,7 +30,8 @@ p.add_argument("--dtype", default="f64", choices=["f32", "f64"])
 p.add_argument("--kernel", default="gauss", choices=["gauss", "cubic"])
 p.add_argument("--threads", type=int, default=2)
 p.add_argument("--reps", type=int, default=0)
-p.add_argument("--vecwidth", type=int, default=512, choices=[256, 512])
+p.add_argument("--vecwidth", type=int, default=512, choices=[128, 256, 512])
+p.add_argument("--march", default="native", help="gcc -march (native: this CPU; x86-64: SSE2, the baseline)")
 p.add_argument("--hfac", type=float, default=1.2)
 p.add_argument("--out", default=None)
 args = p.parse_args()
@@ -39,9 +42,9 @@ import tempfile  # noqa: E402
 
 bdir = os.path.join(tempfile.gettempdir(), "tisph_limit_build")
 os.makedirs(bdir, exist_ok=True)
-so = os.path.join(bdir, f"sph_pairs2_{args.dtype}_{args.kernel}_v{args.vecwidth}.so")
+so = os.path.join(bdir, f"sph_pairs2_{args.dtype}_{args.kernel}_v{args.vecwidth}_{args.march}.so")
 src = os.path.join(HERE, "c", "sph_pairs.c")
-flags = ["-O3", "-march=native", f"-mprefer-vector-width={args.vecwidth}", "-ffast-math", "-fopenmp", "-fPIC", "-shared",
+flags = ["-O3", f"-march={args.march}", "-mtune=native", f"-mprefer-vector-width={args.vecwidth}", "-ffast-math", "-fopenmp", "-fPIC", "-shared",
          f"-DGAUSS={int(GAUSS)}"]
 flags += ["-DREAL=float", "-DUSE_FLOAT"] if args.dtype == "f32" else ["-DREAL=double"]
 flags += [f"-DVL={(args.vecwidth // (32 if args.dtype == 'f32' else 64))}"]

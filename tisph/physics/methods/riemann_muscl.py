@@ -95,10 +95,15 @@ class RiemannMUSCLCorrected(RiemannMUSCL):
     is the inverse of the gradient pass's renormalisation matrix M (S1; the identity where M could not be
     inverted) and Phi = max(0, 1 - 10 (|p_i - p_j| / (p_i + p_j) + |rho_i - rho_j| / (rho_i + rho_j))), a
     continuous jump indicator (1 in smooth flow, 0 across a jump of 10 % or more). (C_i + C_j)/2 is
-    symmetric in i and j, so G_ji = -G_ij: momentum and total energy stay conserved to round-off. In smooth
+    symmetric in i and j, so G_ji = -G_ij: momentum and total energy stay conserved to round-off. G_ij's component
+    along x_ij is floored at the plain gradient's (second_order.md S12): the correction may turn the pair's
+    pressure force and lengthen it, never weaken its repulsion along the line of centres (where C shrinks along a
+    compression it did, and two mirror particles in the implosion's corner gas came to 0.194 dx at n = 321;
+    floored: 0.214 dx, and MG83 L1(rho) 0.0018 -> 0.0012). The floor is symmetric in i and j too. In smooth
     flow G removes most of the zeroth-order error of the SPH pressure-gradient sum that caps riemann-muscl's
-    order on the Gresho vortex; at jumps (Phi -> 0) it is the plain kernel gradient. In 1D it is less accurate than riemann-muscl (MG83 L1(rho) 0.0018 against
-    0.0010): a variant for smooth multi-dimensional flow, not the default. A particle's pair with its own mirror
+    order on the Gresho vortex; at jumps (Phi -> 0) it is the plain kernel gradient. In 1D it is a little less accurate
+    than riemann-muscl (MG83 L1(rho) 0.0012 against 0.0010): a variant for smooth multi-dimensional flow, not the
+    default. A particle's pair with its own mirror
     image keeps the plain gradient (Phi = 0 there, S9), as it keeps riemann's first-order dissipation."""
     name = "riemann-muscl-cg"
 
@@ -120,6 +125,10 @@ class RiemannMUSCLCorrected(RiemannMUSCL):
         smooth = ti.max(1.0 - 10.0 * jump, 0.0)
         smooth = ti.select(si.src_id == sj.src_id, 0.0, smooth)  # own mirror image: plain gradient (S9)
         gw = g0 + smooth * ((0.5 * (si.renorm + sj.renorm)) @ g0 - g0)
+        # G_ij's component along x_ij no weaker than the plain gradient's (fw r <= 0): the correction may turn and
+        # lengthen the pair's pressure force, never shorten its repulsion along the line of centres
+        par = gw.dot(x_ij) * inv_r
+        gw += (ti.min(par, fw * r) - par) * inv_r * x_ij
         # the pressure part p*_a with G_ij, the viscous part p*_b with the plain gradient g0 along x_ij: its
         # heating is then coef_b (v_i - u* e_ij).g0 for each particle, as in riemann-muscl (with G_ij, whose
         # direction is not x_ij's, the tangential velocity difference entered it with either sign, and cooled
