@@ -21,13 +21,15 @@ def make(n, method="riemann", **opts):
     return cfg, Simulation(cfg, SCENE.initial_state(cfg), method=method)
 
 
-@pytest.mark.parametrize("method", ["classic", "riemann"])
-def test_symmetry_about_the_diagonal(cpu64, method):
+@pytest.mark.parametrize("method,h_mode", [("classic", "constant"), ("riemann", "constant"), ("riemann", "adaptive")])
+def test_symmetry_about_the_diagonal(cpu64, method, h_mode):
     # Given the quarter box on a lattice symmetric under x <-> y, with the scene's exact (order-independent)
     # sums, in this module's runtime (fast-math on, so a*a + b*b may be contracted to an fma, not symmetric),
+    # with constant h (the scene's) or adaptive h (each particle's h from its own density, the neighbour
+    # search's reach per cell: issue 11 asks it to keep the symmetry as constant h does),
     # When it runs 200 steps (past the shock's reflection at the corner, t ~ 0.1 at n = 41),
-    cfg, sim = make(41, method)
-    assert cfg.sums == "exact"
+    cfg, sim = make(41, method, h_mode=h_mode)
+    assert cfg.sums == "exact" and cfg.h_mode == h_mode
     while sim.steps < 200:
         sim.step(sim.dt)
     # Then p and rho stay mirror-symmetric to 1e-12 of their maximum (only the contractions' round-off
@@ -83,10 +85,13 @@ def test_symmetry_matcher_pairs_by_identity(geometry, n):
     assert sym(dict(state, x=x32.astype(np.float32), p=state["p"].astype(np.float32))) < 1e-6
 
 
-def test_quarter_equals_quadrant_of_full_box(cpu64):
-    # Given the quarter box and the paper's full box at the same spacing, When both take the same 60 steps,
-    cfg, quarter = make(21)
-    _, full = make(21, geometry="full")
+@pytest.mark.parametrize("h_mode", ["constant", "adaptive"])
+def test_quarter_equals_quadrant_of_full_box(cpu64, h_mode):
+    # Given the quarter box and the paper's full box at the same spacing, with constant or adaptive h, When
+    # both take the same 60 steps,
+    cfg, quarter = make(21, h_mode=h_mode)
+    _, full = make(21, geometry="full", h_mode=h_mode)
+    assert cfg.h_mode == h_mode
     for _ in range(60):
         dt = quarter.dt
         quarter.step(dt)
@@ -104,6 +109,9 @@ def test_quarter_equals_quadrant_of_full_box(cpu64):
     for key in ("p", "rho"):
         assert np.abs(a[key][ia] - b[key][sel][ib]).max() < 1e-10 * np.abs(a[key]).max()
     assert np.abs(a["v"][ia] - b["v"][sel][ib]).max() < 1e-10
+    if h_mode == "adaptive":  # and h did adapt: it spans the light and the dense gas (measured 1.09 of its mean)
+        assert np.ptp(a["h"]) > 0.5 * a["h"].mean()
+        assert np.abs(a["h"][ia] - b["h"][sel][ib]).max() < 1e-10 * a["h"].max()
 
 
 def closest_pair(x):
