@@ -1,15 +1,15 @@
 """C reference for the SPH pair loops (benchmarks/limit/c/sph_pairs.c): the "what is possible" probe of
 docs/performance.md (the C limit).
 
-Builds the C file with gcc -O3 -march=native -ffast-math -fopenmp (libmvec for a
+Builds the C file with gcc -O3 -march=native (or --march) -ffast-math -fopenmp (libmvec for a
 vectorised exp), prepares the particle set of docs/performance.md §2 (jittered lattice) sorted by cell,
 and times the density and force passes (branchy = same control flow as the Taichi
 kernels; simd = branch-free, vectorised). Checks both against a cKDTree reference.
 
   python benchmarks/limit/sph_c.py --n 100000 --dtype f64 --kernel gauss
   python benchmarks/limit/sph_c.py --n 1000000 --dtype f32 --kernel cubic --vecwidth 512
-  python benchmarks/limit/sph_c.py --march x86-64 --vecwidth 128   # SSE2 only: what Taichi's JIT targets on
-                                                                  # a CPU its LLVM 15 does not know (docs/performance.md §2l)
+  python benchmarks/limit/sph_c.py --march x86-64 --vecwidth 128   # SSE2 only: what Taichi's JIT targets
+                                        # on a CPU its LLVM 15 does not know (docs/performance.md §2l)
 
 The shared library is built in the temp dir (tisph_limit_build/), never inside the repository.
 """
@@ -44,8 +44,8 @@ bdir = os.path.join(tempfile.gettempdir(), "tisph_limit_build")
 os.makedirs(bdir, exist_ok=True)
 so = os.path.join(bdir, f"sph_pairs2_{args.dtype}_{args.kernel}_v{args.vecwidth}_{args.march}.so")
 src = os.path.join(HERE, "c", "sph_pairs.c")
-flags = ["-O3", f"-march={args.march}", "-mtune=native", f"-mprefer-vector-width={args.vecwidth}", "-ffast-math", "-fopenmp", "-fPIC", "-shared",
-         f"-DGAUSS={int(GAUSS)}"]
+flags = ["-O3", f"-march={args.march}", "-mtune=native", f"-mprefer-vector-width={args.vecwidth}", "-ffast-math",
+         "-fopenmp", "-fPIC", "-shared", f"-DGAUSS={int(GAUSS)}"]
 flags += ["-DREAL=float", "-DUSE_FLOAT"] if args.dtype == "f32" else ["-DREAL=double"]
 flags += [f"-DVL={(args.vecwidth // (32 if args.dtype == 'f32' else 64))}"]
 if not os.path.exists(so) or os.path.getmtime(so) < os.path.getmtime(src):

@@ -101,10 +101,10 @@ class RiemannMUSCLCorrected(RiemannMUSCL):
     compression it did, and two mirror particles in the implosion's corner gas came to 0.194 dx at n = 321;
     floored: 0.214 dx, and MG83 L1(rho) 0.0018 -> 0.0012). The floor is symmetric in i and j too. In smooth
     flow G removes most of the zeroth-order error of the SPH pressure-gradient sum that caps riemann-muscl's
-    order on the Gresho vortex; at jumps (Phi -> 0) it is the plain kernel gradient. In 1D it is a little less accurate
-    than riemann-muscl (MG83 L1(rho) 0.0012 against 0.0010): a variant for smooth multi-dimensional flow, not the
-    default. A particle's pair with its own mirror
-    image keeps the plain gradient (Phi = 0 there, S9), as it keeps riemann's first-order dissipation."""
+    order on the Gresho vortex; at jumps (Phi -> 0) it is the plain kernel gradient. In 1D it is a little less
+    accurate than riemann-muscl (MG83 L1(rho) 0.0012 against 0.0010): a variant for smooth multi-dimensional flow,
+    not the default. A particle's pair with its own mirror image keeps the plain gradient (Phi = 0 there, S9), as
+    it keeps riemann's first-order dissipation."""
     name = "riemann-muscl-cg"
 
     def pair_fields(self):
