@@ -12,10 +12,9 @@ with the ratio collected / rows.
 import os
 import sys
 
-from step_cost import best_step_times  # benchmarks/step_cost.py (this folder)
+from step_cost import best_step_times, method_and_sets, warmed  # benchmarks/step_cost.py (this folder)
 from tisph import backend
 from tisph.core import tuning
-from tisph.core.simulation import Simulation
 from tisph.scene import SCENES_DIR, load_scene
 
 
@@ -24,17 +23,10 @@ def main(argv):
     sc = load_scene(SCENES_DIR / (os.environ.get("SCENE", "implosion") + ".py"))
     n, t0, sims = int(argv[0]), float(os.environ.get("T0", "0")), {}
     for spec in argv[1:]:
-        method, _, kv = spec.partition(":")
-        sets = [("n", n), ("t_end", 10.0)] + [tuple(a.split("=")) for a in kv.split(",") if a]
+        method, sets = method_and_sets(spec, n)
         for collect in (False, True):
             tuning.COMPACT = collect
-            cfg = sc.resolve(sets)
-            s = Simulation(cfg, sc.initial_state(cfg), method=method)
-            while s.t < t0:
-                s.step(s.dt)
-            for _ in range(2):
-                s.step(s.dt)
-            sims[(spec, collect)] = s
+            sims[(spec, collect)] = warmed(sc, sc.resolve(sets), method, t0)
     tuning.COMPACT = None
     best = best_step_times(sims, blocks=int(os.environ.get("BLOCKS", "6")))
     for spec in argv[1:]:

@@ -16,9 +16,9 @@ import time
 
 import numpy as np
 
+from step_cost import warmed  # benchmarks/step_cost.py (this folder)
 from tisph import backend
 from tisph.core import passes, simulation
-from tisph.core.simulation import Simulation
 from tisph.scene import SCENES_DIR, load_scene
 
 
@@ -33,12 +33,8 @@ def main(argv):
     for method in argv[1:]:
         for way, listed in (("walk", False), ("list", True)):
             simulation.PAIR_LIST = passes.DENSITY_COLLECTS = listed
-            s = Simulation(cfg, sc.initial_state(cfg), method=method)
+            s = warmed(sc, cfg, method, t0, warm=3)
             assert (s.pairs is not None) == (listed and s.passes.compact)
-            while s.t < t0:
-                s.step(s.dt)
-            for _ in range(3):
-                s.step(s.dt)
             sims[(method, way)] = s
     simulation.PAIR_LIST = passes.DENSITY_COLLECTS = True
     times = {k: [] for k in sims}

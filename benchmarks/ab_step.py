@@ -10,9 +10,8 @@ is printed with its ratio to the first variant, the pairs per particle and the c
 import os
 import sys
 
-from step_cost import best_step_times  # benchmarks/step_cost.py (this folder)
+from step_cost import best_step_times, warmed  # benchmarks/step_cost.py (this folder)
 from tisph import backend
-from tisph.core.simulation import Simulation
 from tisph.scene import SCENES_DIR, load_scene
 
 
@@ -24,10 +23,7 @@ def main(argv):
     for md in modes:
         hm, _, imp = md.partition(":")
         cfg = sc.resolve([("n", n), ("t_end", 10.0), ("h_mode", hm)] + ([("impedance", imp)] if imp else []))
-        s = Simulation(cfg, sc.initial_state(cfg), method=os.environ.get("METHOD", "riemann"))
-        while s.t < t0:
-            s.step(s.dt)
-        sims[md] = s
+        sims[md] = warmed(sc, cfg, os.environ.get("METHOD", "riemann"), t0, warm=0)
     best = best_step_times(sims, blocks=int(os.environ.get("BLOCKS", "6")))
     for m in modes:
         s = sims[m]

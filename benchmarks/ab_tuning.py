@@ -14,10 +14,9 @@ argument is a method with scene overrides, `method:key=value,...`. Environment: 
 import os
 import sys
 
-from step_cost import best_step_times  # benchmarks/step_cost.py (this folder)
+from step_cost import best_step_times, method_and_sets, warmed  # benchmarks/step_cost.py (this folder)
 from tisph import backend
 from tisph.core import passes, tuning
-from tisph.core.simulation import Simulation
 from tisph.scene import SCENES_DIR, load_scene
 
 
@@ -44,17 +43,10 @@ def main(argv):
     variants = [v.split(":", 1) for v in os.environ["VARIANTS"].split(";")]
     sims = {}
     for spec in argv[1:]:
-        method, _, kv = spec.partition(":")
-        sets = [("n", n), ("t_end", 10.0)] + [tuple(a.split("=")) for a in kv.split(",") if a]
+        method, sets = method_and_sets(spec, n)
         for name, variant in variants:
             apply(variant)  # read when the Simulation compiles its passes
-            cfg = sc.resolve(sets)
-            s = Simulation(cfg, sc.initial_state(cfg), method=method)
-            while s.t < t0:
-                s.step(s.dt)
-            for _ in range(2):
-                s.step(s.dt)
-            sims[(spec, name)] = s
+            sims[(spec, name)] = warmed(sc, sc.resolve(sets), method, t0)
     apply("")
     best = best_step_times(sims, blocks=int(os.environ.get("BLOCKS", "4")))
     for spec in argv[1:]:

@@ -21,6 +21,22 @@ from tisph.core.simulation import Simulation
 from tisph.scene import SCENES_DIR, load_scene
 
 
+def method_and_sets(spec, n):
+    """`method:key=value,...` -> (method, the scene overrides with n and a far t_end) for sc.resolve."""
+    method, _, kv = spec.partition(":")
+    return method, [("n", n), ("t_end", 10.0)] + [tuple(a.split("=")) for a in kv.split(",") if a]
+
+
+def warmed(sc, cfg, method, t0=0.0, warm=2):
+    """A Simulation of scene `sc` with `cfg` and `method`, stepped to t0 and then `warm` more steps (compiles)."""
+    s = Simulation(cfg, sc.initial_state(cfg), method=method)
+    while s.t < t0:
+        s.step(s.dt)
+    for _ in range(warm):
+        s.step(s.dt)
+    return s
+
+
 def best_step_times(sims, blocks, steps=5):
     """{name: seconds per step}: the minimum over `blocks` blocks of `steps` steps, the simulations of `sims`
     (name -> Simulation) alternating block by block."""
