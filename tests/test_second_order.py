@@ -221,6 +221,19 @@ def test_skipping_candidates_beyond_the_support_changes_no_bit():
     assert differ == [], differ
 
 
+@ti.func
+def pair_view(sim: ti.template(), si: ti.template(), src: ti.template(), j):
+    """(sj, x_ij, r2, inv_r, hbar, fw) of the pair (i, j) as the force pass forms them (pair views from
+    `passes.load`, its pair h, fw = F(r, hbar); inv_r = 0 for r = 0), for probes that call a method's pair hook."""
+    sj = sim.passes.load(src, j)
+    x_ij = si.x - sj.x
+    r2 = x_ij.dot(x_ij)
+    hbar = sim.passes.hbar(si, src, j)
+    inv_r = ti.select(r2 > 0.0, 1.0 / ti.sqrt(ti.max(r2, 1e-300)), 0.0)
+    fw = sim.kernel.f_inv_r(r2, inv_r, hbar)
+    return sj, x_ij, r2, inv_r, hbar, fw
+
+
 @ti.data_oriented
 class SelfImageProbe:
     """Sum over each real particle's pairs with its own mirror images (faces, edges, corners) of the method's
@@ -236,12 +249,7 @@ class SelfImageProbe:
     def hook(self, si: ti.template(), src: ti.template(), j, acc: ti.template()):
         if ti.static(src.is_ghost):
             if src.src[j] == acc.i:  # i's own mirror image
-                sj = self.sim.passes.load(src, j)
-                x_ij = si.x - sj.x
-                r2 = x_ij.dot(x_ij)
-                hbar = self.sim.passes.hbar(si, src, j)  # the force pass's pair h
-                inv_r = 1.0 / ti.sqrt(r2)
-                fw = self.sim.kernel.f_inv_r(r2, inv_r, hbar)
+                sj, x_ij, r2, inv_r, hbar, fw = pair_view(self.sim, si, src, j)
                 if fw != 0.0:
                     dv, du = self.sim.method.force_pair(si, sj, x_ij, r2, inv_r, hbar, fw)
                     acc.dv += dv
@@ -296,21 +304,15 @@ class CorrectedGradientProbe:
 
     @ti.func
     def hook(self, si: ti.template(), src: ti.template(), j, acc: ti.template()):
-        sj = self.sim.passes.load(src, j)
-        x_ij = si.x - sj.x
-        r2 = x_ij.dot(x_ij)
-        if r2 > 0.0:
-            hbar = self.sim.passes.hbar(si, src, j)
-            inv_r = 1.0 / ti.sqrt(r2)
-            fw = self.sim.kernel.f_inv_r(r2, inv_r, hbar)
-            if fw != 0.0:
-                dv_cg, _ = self.sim.method.force_pair(si, sj, x_ij, r2, inv_r, hbar, fw)
-                dv_m, _ = self.plain.force_pair(si, sj, x_ij, r2, inv_r, hbar, fw)
-                scale = dv_m.norm()
-                if scale > 0.0:
-                    acc.lowest = ti.min(acc.lowest, (dv_cg - dv_m).dot(x_ij) * inv_r / scale)
-                    if (dv_cg - dv_m).norm() > 1e-9 * scale:
-                        acc.differ += 1
+        sj, x_ij, r2, inv_r, hbar, fw = pair_view(self.sim, si, src, j)
+        if r2 > 0.0 and fw != 0.0:
+            dv_cg, _ = self.sim.method.force_pair(si, sj, x_ij, r2, inv_r, hbar, fw)
+            dv_m, _ = self.plain.force_pair(si, sj, x_ij, r2, inv_r, hbar, fw)
+            scale = dv_m.norm()
+            if scale > 0.0:
+                acc.lowest = ti.min(acc.lowest, (dv_cg - dv_m).dot(x_ij) * inv_r / scale)
+                if (dv_cg - dv_m).norm() > 1e-9 * scale:
+                    acc.differ += 1
 
     @ti.kernel
     def run(self, reals: ti.template(), ghosts: ti.template()):
