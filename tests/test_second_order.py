@@ -25,29 +25,37 @@ def _jittered(dim, n_side, walls, seed):
     return cfg, st
 
 
-def _impose(sim, rho, p, v):
-    """Overwrite rho, p, v (memory order) with the given functions of x, refresh the ghosts, run the
-    gradient pass; returns positions and the computed gradients."""
+def _impose(sim, rho, p, v, way="pass"):
+    """Overwrite rho, p, v (memory order) with the given functions of x, refresh the ghosts, compute the
+    gradients `way`: "pass" (the gradient pass) or "force" (the force pass's lagged gradients, committed);
+    returns positions and the computed gradients."""
     x = sim.reals.x.to_numpy()
     sim.reals.rho.from_numpy(rho(x))
     sim.reals.p.from_numpy(p(x))
     sim.reals.v.from_numpy(v(x))
     sim.walls.fill_state(sim.reals, sim.ghosts, sim.n_ghosts)
-    fallbacks = sim.gradients.run(sim.reals, sim.ghosts)
+    if way == "pass":
+        fallbacks = sim.gradients.run(sim.reals, sim.ghosts)
+    else:
+        sim.passes.force(sim.reals, sim.ghosts)
+        fallbacks = sim.gradients.commit(sim.reals)
     d = sim.reals.to_numpy(("x", "h"))
     return d, {k: getattr(sim.reals, k).to_numpy() for k in ("grad_rho", "grad_p", "grad_v")}, fallbacks
 
 
+@pytest.mark.parametrize("way", ["pass", "force"])
 @pytest.mark.parametrize("dim,n_side", [(2, 24), (3, 14)])
-def test_gradients_exact_for_linear_fields_away_from_walls(cpu64, dim, n_side):
+def test_gradients_exact_for_linear_fields_away_from_walls(cpu64, dim, n_side, way):
     # Given a jittered lattice (30 % of the spacing) with varying masses and h, and no walls,
     cfg, st = _jittered(dim, n_side, (False,) * dim, seed=3 + dim)
     sim = Simulation(cfg, st)
     rng = np.random.default_rng(11)
     g_rho, g_p = rng.normal(size=dim), rng.normal(size=dim)
     G = rng.normal(size=(dim, dim))
-    # When rho, p and v are linear fields,
-    d, grads, fallbacks = _impose(sim, lambda x: 2.0 + x @ g_rho, lambda x: 3.0 + x @ g_p, lambda x: 0.5 + x @ G.T)
+    # When rho, p and v are linear fields, and the gradients come from the gradient pass or from the force
+    # pass (the lagged gradients of the default schedule, core/gradients.py),
+    d, grads, fallbacks = _impose(sim, lambda x: 2.0 + x @ g_rho, lambda x: 3.0 + x @ g_p, lambda x: 0.5 + x @ G.T,
+                                  way)
     # Then the renormalised gradients (S1) are exact, to 1e-10 relative, for every particle whose kernel
     # support lies inside the box (near the open edges the neighbourhood is one-sided but M^-1 still
     # corrects it as long as M is invertible; only full neighbourhoods are asserted here)
@@ -58,7 +66,8 @@ def test_gradients_exact_for_linear_fields_away_from_walls(cpu64, dim, n_side):
     assert np.abs(grads["grad_v"][inner] - G).max() < 1e-10 * np.abs(G).max()
 
 
-def test_gradients_exact_across_a_mirror_wall(cpu64):
+@pytest.mark.parametrize("way", ["pass", "force"])
+def test_gradients_exact_across_a_mirror_wall(cpu64, way):
     # Given walls on x only (at x = 0 and 1) and fields consistent with the mirror: p, rho vary along y only,
     # v_x = a x (odd across the wall, as the reflected ghost velocity), v_y = b y + c (even),
     cfg, st = _jittered(2, 24, (True, False), seed=8)
@@ -66,9 +75,9 @@ def test_gradients_exact_across_a_mirror_wall(cpu64):
     rho = lambda x: 1.5 + 0.7 * x[:, 1]
     p = lambda x: 2.0 - 0.9 * x[:, 1]
     v = lambda x: np.stack([0.8 * x[:, 0], -0.4 * x[:, 1] + 0.1], axis=1)
-    # Then near the wall x = 0 (through the ghosts) the gradients are exact too: but v_x = a x is odd about
-    # x = 0 only, so only the wall x = 0 is consistent; use particles within reach of it
-    d, grads, _ = _impose(sim, rho, p, v)
+    # Then near the wall x = 0 (through the ghosts) the gradients are exact too, from either pass: but v_x = a x
+    # is odd about x = 0 only, so only the wall x = 0 is consistent; use particles within reach of it
+    d, grads, _ = _impose(sim, rho, p, v, way)
     near = (d["x"][:, 0] < 0.5) & (d["x"][:, 1] > 3 * d["h"]) & (d["x"][:, 1] < 1 - 3 * d["h"])
     wall_band = near & (d["x"][:, 0] < 3 * d["h"])
     assert wall_band.sum() > 10
@@ -140,6 +149,61 @@ def test_singular_gradient_matrix_falls_back_and_is_counted(cpu64):
     assert sim.gradient_fallbacks == 2
     for k in ("grad_rho", "grad_p", "grad_v", "a", "du"):
         assert np.all(np.isfinite(getattr(sim.reals, k).to_numpy()))
+
+
+def _pair_fields(sim):
+    return {name: f.to_numpy() for name, f in sim.reals.pair.items()}
+
+
+def test_lagged_gradients_travel_with_their_particles(cpu64):
+    # Given riemann-muscl with lagged gradients (the default) on a walled random 2D state, stepped 12 times,
+    from support import random_box_state
+    cfg, st = random_box_state(2, 16, seed=7, walls=True, method="riemann-muscl")
+    sim = Simulation(cfg, st)
+    assert sim.lagged
+    for _ in range(12):
+        sim.step(sim.dt)
+    # When the particles drift (a long drift, 5 dt, so that many cross a cell) and the cell sort runs, as
+    # the next step starts, after these gradients were stored by the last force pass,
+    before, ident0 = _pair_fields(sim), sim.reals.ident.to_numpy()
+    sim.integrator.kick_drift(sim.reals, sim.walls, 5.0 * sim.dt)
+    sim._neighbours()
+    after, ident1 = _pair_fields(sim), sim.reals.ident.to_numpy()
+    # Then the particles moved in memory, and each one's gradients moved with it, bit for bit
+    assert not np.array_equal(ident0, ident1)
+    where = np.argsort(ident0)[ident1]  # the old memory index of the particle now at each index
+    for name in before:
+        assert np.array_equal(after[name], before[name][where]), name
+
+
+def test_lagged_gradients_restart_bit_for_bit(cpu64, tmp_path):
+    # Given a riemann-muscl-cg run with exact sums (its lagged gradients and renormalisation are state),
+    import dataclasses
+    from support import random_box_state
+    from tisph.errors import ConfigError
+    cfg, st = random_box_state(2, 12, seed=3, walls=True, method="riemann-muscl-cg")
+    cfg = dataclasses.replace(cfg, sums="exact")
+    a = Simulation(cfg, st)
+    for _ in range(5):
+        a.step(a.dt)
+    snap = a.snapshot()
+    for _ in range(5):
+        a.step(a.dt)
+    # When a new Simulation restores the snapshot taken after 5 steps and steps 5 more,
+    b = Simulation(cfg, st)
+    b.restore(snap)
+    for _ in range(5):
+        b.step(b.dt)
+    # Then it is the continuous run, bit for bit, gradients included
+    for k in ("x", "v", "u", "rho", "a", "du"):
+        assert np.array_equal(a.state()[k], b.state()[k]), k
+    pa, pb = _pair_fields(a), _pair_fields(b)
+    for name in pa:
+        assert np.array_equal(pa[name], pb[name]), name
+    # and a snapshot without the gradients (gradients=pass, or an older tisph) is refused in one line that
+    # names the way out
+    with pytest.raises(ConfigError, match="gradients=pass"):
+        Simulation(cfg, st).restore({k: v for k, v in snap.items() if not k.startswith("pair_")})
 
 
 @pytest.mark.slow

@@ -16,6 +16,9 @@ SUMS = ("float", "exact")  # neighbour sums (tisph/core/sums.py): plain float, o
 CONDUCTIONS = ("velocity", "pressure")  # signal speeds of the artificial conduction (tisph/physics/conduction.py)
 DENSITIES = ("mass", "energy")  # the density estimate (tisph/physics/density.py): eq. (1), or energy-weighted
 IMPEDANCES = ("acoustic", "two-shock")  # Z of the Riemann methods (physics/riemann_solvers.py): rho c, or shock-corrected
+# when a second-order method's gradients are computed (core/gradients.py): in the force pass, for the next step
+# ("lagged": no pass of their own), or in their own pass before the force pass ("pass")
+GRADIENTS = ("lagged", "pass")
 
 
 @dataclass(frozen=True)
@@ -34,6 +37,7 @@ class SimConfig:
     conduction: float = 0.0              # artificial conduction alpha_u (physics/conduction.py); 0: none
     conduction_speed: str = "velocity"   # its signal speed: "velocity" (approach) or "pressure" (Price 2008)
     impedance: str = "two-shock"         # Riemann methods' Z: "acoustic" (rho c, the paper) or "two-shock" (physics.md §4a)
+    gradients: str = "lagged"            # second-order methods: "lagged" (from the last force pass) or "pass" (core/gradients.py)
     eta_h: float = 1.3                   # adaptive h: h_i = eta_h (m_i / rho_i)^(1/dim)
     alpha: float = 1.0                   # Monaghan viscosity alpha (classic, physics.md §3)
     beta: float = 1.0                    # Monaghan viscosity beta (classic, physics.md §3)
@@ -62,7 +66,7 @@ class SimConfig:
             raise ConfigError(f"walls must hold true/false per axis, not {self.walls!r}")
         if any(h <= l for l, h in zip(self.box_lo, self.box_hi)):
             raise ConfigError(f"empty box {self.box_lo}..{self.box_hi}")
-        for name in ("method", "kernel", "h_mode", "sums", "density", "impedance", "conduction_speed"):
+        for name in ("method", "kernel", "h_mode", "sums", "density", "impedance", "conduction_speed", "gradients"):
             if not isinstance(getattr(self, name), str):
                 raise ConfigError(f"{name} must be a name, not {getattr(self, name)!r}")
         if not isinstance(self.methods, (tuple, list)) or not self.methods or \
@@ -80,6 +84,8 @@ class SimConfig:
             raise ConfigError(f"conduction_speed must be one of {', '.join(CONDUCTIONS)}, not {self.conduction_speed!r}")
         if self.impedance not in IMPEDANCES:
             raise ConfigError(f"impedance must be one of {', '.join(IMPEDANCES)}, not {self.impedance!r}")
+        if self.gradients not in GRADIENTS:
+            raise ConfigError(f"gradients must be one of {', '.join(GRADIENTS)}, not {self.gradients!r}")
         _number(self, "gamma", lo=1.0, lo_open=True)
         _number(self, "eta_h", lo=0.0, lo_open=True)
         _number(self, "alpha", lo=0.0)

@@ -54,6 +54,7 @@ class FusedStep:
         self.dt_next = ti.field(float, shape=())
         counts, dt_next = self.counts, self.dt_next
         has_gradients = gradients is not None
+        lagged = passes.lagged is not None  # the force pass computes the next step's gradients (core/gradients.py)
         g = grid
         # exact sums: the state at the top of a step (the permuted fields and the counters), for a re-run
         self.saved = saved if saved is not None or not passes.rho_sum.exact else _saved_like(reals)
@@ -81,9 +82,12 @@ class FusedStep:
             passes.density_loops(reals, ghosts)
             walls.fill_state_loops(reals, ghosts, n)
             if ti.static(has_gradients):
-                counts[1] += ti.select(count, gradients.run_loops(reals, ghosts), 0)
+                if ti.static(not lagged):
+                    counts[1] += ti.select(count, gradients.run_loops(reals, ghosts), 0)
                 walls.fill_gradients_loops(reals, ghosts, n)
             passes.force_loops(reals, ghosts)
+            if ti.static(lagged):  # an evaluation thrown away (count False) keeps the reals' gradients
+                counts[1] += gradients.commit_loops(reals, count)
 
         @ti.kernel
         def evaluate(n: ti.i32):
@@ -131,8 +135,9 @@ class FusedStep:
 
 def _saved_like(reals):
     """Fields like reals.permuted (and two counters) to keep a step's starting state in."""
-    fields = [ti.Vector.field(f.n, f.dtype, shape=reals.n) if isinstance(f, ti.MatrixField)
-              else ti.field(f.dtype, shape=reals.n) for f in reals.permuted]
+    fields = [((ti.Matrix.field(f.n, f.m, f.dtype, shape=reals.n) if f.ndim == 2  # lagged grad v (carried)
+                else ti.Vector.field(f.n, f.dtype, shape=reals.n)) if isinstance(f, ti.MatrixField)
+               else ti.field(f.dtype, shape=reals.n)) for f in reals.permuted]
     return fields, ti.field(ti.i64, shape=2)
 
 

@@ -15,6 +15,17 @@ neighbours: det M_i below 1e-3 (tr M_i / d)^d) the plain SPH gradient g_i is use
 counted (diagnostics.csv `gradient_fallbacks`). Ghosts then receive their sources' gradients, mirrored
 (walls.py `fill_gradients`). Also stores 1 / the local mean spacing, (rho/m)^(1/d), for the close-pair switch.
 Gather only (docs/design.md rule 8): no atomics on floats, bitwise deterministic.
+
+When (the `gradients` setting, docs/second_order.md S13): "lagged", the default, has no pass of its own. The
+force pass, which loads every neighbour's x, v, m, rho, p and forms grad_i W_ij anyway, also accumulates these
+sums (`add_terms`) and stores the gradients of the state it sees (`store`, into `next`); `commit` hands them to
+the reals after the pass, and the next step's reconstruction uses them. They are then one step old: the slopes
+are off by dt d(grad q)/dt, O(dx^2) in the midpoint values of smooth flow, the order of the reconstruction's own
+error, and at shocks the limiter and the pair-range clip bound the states whatever the slopes. Measured: the
+same accuracy (MG83, Sod, Gresho, Noh, Sedov, the stability suite) at 0.8x the cost of a step with the pass
+(implosion n = 315). Lagged gradients are state: they are permuted with the particles by the cell sort and kept
+in snapshots. The first evaluation of a run (at t = 0) runs twice, so that the first step has the initial
+state's gradients. "pass": this pass runs before every force pass, on the state of that step.
 """
 import taichi as ti
 
@@ -42,7 +53,15 @@ class GradientPass:
         self.view = ti.types.struct(x=vec, v=vec, rho=float, p=float, h=float)
         # M is symmetric: its upper triangle, (a, b) with a <= b, summed (3 of 4 sums in 2D, 6 of 9 in 3D)
         self.upper = [(a, b) for a in range(dim) for b in range(a, dim)]
-        self.sums = PairSums(exact_sums, dict(m=(len(self.upper),), gv=(dim, dim), gp=(dim,), gr=(dim,)))
+        self.shapes = dict(m=(len(self.upper),), gv=(dim, dim), gp=(dim,), gr=(dim,))
+        self.sums = PairSums(exact_sums, self.shapes)
+        self.next = None  # lagged gradients: the force pass's results, until `commit` (make_lagged)
+
+    def make_lagged(self, n, pair_fields):
+        """Lagged gradients (module docstring): the force pass accumulates this pass's sums (Passes, `lagged`)
+        and stores the gradients of the state it sees into `next` (fields like the method's pair fields, for
+        n reals, with a fallback flag); `commit` copies them to the reals after the pass, for the next step."""
+        self.next = _NextGradients(n, pair_fields)
 
     @ti.func
     def _hook(self, si: ti.template(), src: ti.template(), j, valid, acc: ti.template()):
@@ -64,14 +83,20 @@ class GradientPass:
     @ti.func
     def _terms(self, si: ti.template(), src: ti.template(), j, x_ij, r2, hbar, acc: ti.template()):
         fw = self.kernel.f(r2, hbar)  # 0 beyond the support and for j = i
-        vf = src.m[j] / src.rho[j] * fw
+        self.add_terms(self.sums, acc, si, src.m[j], src.rho[j], src.v[j], src.p[j], x_ij, fw)
+
+    @ti.func
+    def add_terms(self, sums: ti.template(), acc: ti.template(), si, m_j, rho_j, v_j, p_j, x_ij, fw):
+        """Pair j's terms of M_i, Gv_i, g^p_i and g^rho_i into `acc` of `sums` (this pass's, or the force pass's
+        when it accumulates them: lagged gradients, module docstring); grad_i W_ij = fw x_ij."""
+        vf = m_j / rho_j * fw
         wx = vf * x_ij
         # -vf (x_a x_b): x_a x_b = x_b x_a in IEEE arithmetic, so a mirror image (axes swapped) gets the same
         # bits in the swapped entries ((vf x_a) x_b would not: the implosion's x <-> y symmetry broke, 8e-5 at n = 41)
-        self.sums.add(acc, "m", ti.Vector([-vf * (x_ij[a] * x_ij[b]) for a, b in ti.static(self.upper)]))
-        self.sums.add(acc, "gv", (src.v[j] - si.v).outer_product(wx))
-        self.sums.add(acc, "gp", (src.p[j] - si.p) * wx)
-        self.sums.add(acc, "gr", (src.rho[j] - si.rho) * wx)
+        sums.add(acc, "m", ti.Vector([-vf * (x_ij[a] * x_ij[b]) for a, b in ti.static(self.upper)]))
+        sums.add(acc, "gv", (v_j - si.v).outer_product(wx))
+        sums.add(acc, "gp", (p_j - si.p) * wx)
+        sums.add(acc, "gr", (rho_j - si.rho) * wx)
 
     @ti.func
     def _symmetric(self, upper):
@@ -103,25 +128,69 @@ class GradientPass:
                                                self.pairs, self.role, self.collected_pad)
             else:
                 self.grid.for_each_candidate(si.x, reals, ghosts, self._hook, si, acc, self.pad)
-            m = self._symmetric(self.sums.value(acc, "m"))
-            gv = self.sums.value(acc, "gv")
-            gp = self.sums.value(acc, "gp")
-            gr = self.sums.value(acc, "gr")
-            tr = m.trace() / self.dim
-            det = m.determinant()
-            if det > 1e-3 * tr ** self.dim and tr > 0.0:
-                inv = m.inverse()
-                reals.grad_p[i] = inv @ gp
-                reals.grad_rho[i] = inv @ gr
-                reals.grad_v[i] = gv @ inv
-                if ti.static(hasattr(reals, "renorm")):
-                    reals.renorm[i] = inv
-            else:  # the plain SPH gradients
-                reals.grad_p[i] = gp
-                reals.grad_rho[i] = gr
-                reals.grad_v[i] = gv
-                if ti.static(hasattr(reals, "renorm")):
-                    reals.renorm[i] = ti.Matrix.identity(float, self.dim)
-                fallbacks += 1
-            reals.inv_spacing[i] = ti.pow(reals.rho[i] / reals.m[i], 1.0 / self.dim)
+            fallbacks += self.store(self.sums, acc, reals, i, reals)
         return fallbacks
+
+    @ti.func
+    def store(self, sums: ti.template(), acc: ti.template(), reals: ti.template(), i, out: ti.template()):
+        """Particle i's gradients from its sums in `acc` of `sums` into out.grad_p[i], grad_rho[i], grad_v[i]
+        (renorm[i], if out has it) and out.inv_spacing[i]; returns 1 if M_i could not be inverted (the plain SPH
+        gradients are stored), else 0."""
+        m = self._symmetric(sums.value(acc, "m"))
+        gv = sums.value(acc, "gv")
+        gp = sums.value(acc, "gp")
+        gr = sums.value(acc, "gr")
+        tr = m.trace() / self.dim
+        det = m.determinant()
+        fallback = 0
+        if det > 1e-3 * tr ** self.dim and tr > 0.0:
+            inv = m.inverse()
+            out.grad_p[i] = inv @ gp
+            out.grad_rho[i] = inv @ gr
+            out.grad_v[i] = gv @ inv
+            if ti.static(hasattr(out, "renorm")):
+                out.renorm[i] = inv
+        else:  # the plain SPH gradients
+            out.grad_p[i] = gp
+            out.grad_rho[i] = gr
+            out.grad_v[i] = gv
+            if ti.static(hasattr(out, "renorm")):
+                out.renorm[i] = ti.Matrix.identity(float, self.dim)
+            fallback = 1
+        out.inv_spacing[i] = ti.pow(reals.rho[i] / reals.m[i], 1.0 / self.dim)
+        return fallback
+
+    @ti.kernel
+    def commit(self, reals: ti.template()) -> ti.i32:
+        """The lagged gradients of the last force pass into the reals' pair fields; returns the number of
+        plain-gradient fallbacks among them."""
+        return self.commit_loops(reals, True)
+
+    @ti.func
+    def commit_loops(self, reals: ti.template(), enabled):
+        """commit's loop; with `enabled` False nothing is copied or counted (a thrown-away evaluation)."""
+        fallbacks = 0
+        ti.loop_config(serialize=self.serial)
+        for i in range(reals.n):
+            if enabled:
+                for name in ti.static(self.next.names):
+                    ti.static(reals.pair[name])[i] = ti.static(self.next.fields[name])[i]
+                fallbacks += self.next.fallback[i]
+        return fallbacks
+
+
+@ti.data_oriented
+class _NextGradients:
+    """The force pass's lagged gradients until they are committed: one field per pair field of the method
+    (grad_v, grad_p, grad_rho, inv_spacing, renorm), as attributes for GradientPass.store, and a fallback flag."""
+
+    def __init__(self, n, pair_fields):
+        from .particles import _extra_fields
+        self.names = list(pair_fields)
+        placed = _extra_fields(self, pair_fields)  # as attributes, and by name in self.pair
+        self.fields = self.pair
+        self.fallback = ti.field(ti.i32)
+        fb = ti.FieldsBuilder()
+        for f in (*placed, self.fallback):
+            fb.dense(ti.i, n).place(f)
+        self._tree = fb.finalize()

@@ -24,9 +24,10 @@ class RealParticles:
     into cell order every step with one generic kernel (no hand-kept copy list per field)."""
     is_ghost = False
 
-    def __init__(self, dim, n, extra=None, serial=False):
+    def __init__(self, dim, n, extra=None, serial=False, carried=False):
         """`extra`: name -> Taichi type of the method's pair fields (methods/base.py `pair_fields`); `serial`:
-        the gather runs serially (small N on the CPU, core/loops.py)."""
+        the gather runs serially (small N on the CPU, core/loops.py); `carried`: the pair fields carry state
+        from one step to the next (lagged gradients, core/gradients.py), so they are permuted with the rest."""
         self.dim, self.n = dim, n
         self.serial = serial
         self.x = _vec(dim)        # position
@@ -53,8 +54,13 @@ class RealParticles:
         # per particle, and the vectorised pair loop would then gather every neighbour load (measured 1.35-1.7x
         # slower force pass, benchmarks/NOTES.md)
         self.extra = _extra_fields(self, extra)
+        self.carried = list(self.extra) if carried else []
+        self.permuted += self.carried
+        self.scratch += [(ti.Matrix.field(f.n, f.m, float) if f.ndim == 2 else ti.Vector.field(f.n, float))
+                         if isinstance(f, ti.MatrixField) else ti.field(float) for f in self.carried]
         fb = ti.FieldsBuilder()
-        for f in (*self.permuted, self.rho, self.p, self.c, self.vsig, *self.scratch, *self.extra):
+        for f in (*self.permuted, self.rho, self.p, self.c, self.vsig, *self.scratch,
+                  *(f for f in self.extra if not carried)):
             fb.dense(ti.i, n).place(f)
         self._tree = fb.finalize()
 

@@ -47,13 +47,14 @@ def in_support(kernel: ti.template(), si: ti.template(), src: ti.template(), j, 
 class Passes:
     def __init__(self, *, dim, kernel, eos, method, grid, adaptive_h=False, eta_h=1.3, exact_sums=False,
                  serial=False, uniform_h=False, density="mass", conduction=0.0, conduction_speed="velocity",
-                 compact=False):
+                 compact=False, lagged=None):
         """`serial`: the pair passes run serially (a very small pair count on the CPU, core/loops.py);
         `uniform_h`: every particle has the same h for the whole run (see `hbar`); `density`: the density
         estimate, one of tisph.config.DENSITIES (physics/density.py); `conduction` > 0: the artificial
         conduction of physics/conduction.py with alpha_u = conduction and the signal speed `conduction_speed`;
         `compact`: the pair loops collect the pairs inside the support before running their hooks
-        (CellGrid.for_each_pair; core/tuning.compact_pairs says where)."""
+        (CellGrid.for_each_pair; core/tuning.compact_pairs says where); `lagged`: the GradientPass whose sums the
+        force pass accumulates for the next step (lagged gradients, core/gradients.py), or None."""
         self.dim, self.kernel, self.eos, self.method, self.grid = dim, kernel, eos, method, grid
         self.serial = bool(serial)
         self.uniform_h = bool(uniform_h)
@@ -90,7 +91,10 @@ class Passes:
         self.compact_density = self.compact and (DENSITY_COLLECTS or grid.variable_reach)
         # the neighbour sums (core/sums.py: float, or order-independent fixed point for exact_sums)
         self.rho_sum = PairSums(exact_sums, dict(rho=()))
-        self.force_sum = PairSums(exact_sums, dict(a=(dim,), du=()), extra=dict(vsig=self.bits))
+        self.lagged = lagged
+        self.lag = lagged is not None  # (a flag: Taichi's static conditions take no `is not`)
+        force_shapes = dict(a=(dim,), du=(), **(lagged.shapes if lagged is not None else {}))
+        self.force_sum = PairSums(exact_sums, force_shapes, extra=dict(vsig=self.bits))
 
     @ti.func
     def load(self, s: ti.template(), j):
@@ -203,6 +207,8 @@ class Passes:
         fw = self.kernel.f_inv_r(r2, inv_r, hbar)  # grad_i W_ij = fw x_ij; exactly 0 beyond the support
         inside = (r2 > 0.0) & (fw != 0.0)  # neighbours j != i inside the support
         dv, du = self.method.force_pair(si, sj, x_ij, r2, inv_r, hbar, fw)
+        if ti.static(self.lag):  # the next step's gradients, from the loads and fw of this pair
+            self.lagged.add_terms(self.force_sum, acc, si, sj.m, sj.rho, sj.v, sj.p, x_ij, fw)
         if ti.static(self.conduction > 0.0):
             du += conduction_du(self.conduction_speed, self.conduction, sj.m, si.u, sj.u, si.rho, sj.rho,
                                 si.p - sj.p, si.v - sj.v, x_ij, r2, inv_r, fw)
@@ -240,6 +246,8 @@ class Passes:
             reals.a[i] = self.force_sum.value(acc, "a")
             reals.du[i] = self.force_sum.value(acc, "du")
             reals.vsig[i] = ti.bit_cast(acc.vsig, float)
+            if ti.static(self.lag):
+                self.lagged.next.fallback[i] = self.lagged.store(self.force_sum, acc, reals, i, self.lagged.next)
 
     # ------------------------------------------------------------------ statistics
     @ti.func

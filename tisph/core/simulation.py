@@ -23,7 +23,7 @@ from ..physics.methods import make_method
 from .neighbours import CellGrid, max_cells_for
 from .particles import GhostParticles, RealParticles
 from .passes import Passes
-from .tuning import compact_pairs
+from .tuning import compact_pairs, skip_beyond_support
 from .walls import MirrorWalls
 
 
@@ -54,7 +54,9 @@ class Simulation:
         self.n = len(st["m"])
         self.serial = light_serial(self.n)  # light loops serial at small N on the CPU (core/loops.py)
         self.extra = self.method.pair_fields()  # the method's per-particle pair fields (gradients), if any
-        self.reals = RealParticles(cfg.dim, self.n, self.extra, serial=self.serial)
+        # lagged gradients (core/gradients.py): the force pass computes them for the next step, so they are state
+        self.lagged = self.method.needs_gradients and cfg.gradients == "lagged"
+        self.reals = RealParticles(cfg.dim, self.n, self.extra, serial=self.serial, carried=self.lagged)
         self.reals.load(x=st["x"], v=st["v"], m=st["m"], u=st["u"], h=st["h"])
         self.adaptive = cfg.h_mode == "adaptive"
         # one h for every particle and the whole run: the pair passes use h_i for hbar_ij (passes.py `hbar`)
@@ -76,15 +78,18 @@ class Simulation:
         self.walls = MirrorWalls(self.box, serial=self.serial, copy_u=cfg.density == "energy" or cfg.conduction > 0.0)
         self.exact_sums = cfg.sums == "exact"  # order-independent neighbour sums (core/sums.py)
         compact = compact_pairs(self.n)  # the CPU at N >= 4000: pairs collected before the hooks (core/tuning.py)
+        self.gradients = (GradientPass(dim=cfg.dim, kernel=self.kernel, grid=self.grid, exact_sums=self.exact_sums,
+                                       serial=pair_serial(self.n, cfg.dim), uniform_h=self.uniform_h,
+                                       skip_beyond_support=skip_beyond_support(self.method), compact=compact)
+                          if self.method.needs_gradients else None)
+        if self.lagged:
+            self.gradients.make_lagged(self.n, self.extra)
         self.passes = Passes(dim=cfg.dim, kernel=self.kernel, eos=self.eos, method=self.method,
                              grid=self.grid, adaptive_h=self.adaptive, eta_h=cfg.eta_h,
                              exact_sums=self.exact_sums, serial=pair_serial(self.n, cfg.dim),
                              uniform_h=self.uniform_h, density=cfg.density, conduction=cfg.conduction,
-                             conduction_speed=cfg.conduction_speed, compact=compact)
-        self.gradients = (GradientPass(dim=cfg.dim, kernel=self.kernel, grid=self.grid, exact_sums=self.exact_sums,
-                                       serial=pair_serial(self.n, cfg.dim), uniform_h=self.uniform_h,
-                                       skip_beyond_support=self.passes.skip, compact=compact)
-                          if self.method.needs_gradients else None)
+                             conduction_speed=cfg.conduction_speed, compact=compact,
+                             lagged=self.gradients if self.lagged else None)
         self.pairs = self._pair_list(compact) if PAIR_LIST else None
         self._fallbacks = 0  # particles that used the plain SPH gradient (core/gradients.py), summed
         self.integrator = Leapfrog(serial=self.serial)
@@ -110,7 +115,7 @@ class Simulation:
         the later ones replay; None otherwise (one walk a step: nothing to share) and where it would need more than
         pair_list.MAX_SLOTS."""
         passes = ([(self.passes, "density_role")] if self.passes.compact_density else []) + \
-            ([(self.gradients, "role")] if self.gradients is not None and compact else []) + \
+            ([(self.gradients, "role")] if self.gradients is not None and not self.lagged and compact else []) + \
             ([(self.passes, "force_role")] if compact else [])
         capacity = pair_list_capacity(self.box, self.n, self.kernel.support * self.h_max, self.variable_reach)
         if len(passes) < 2 or capacity > pair_list.MAX_SLOTS:
@@ -172,9 +177,12 @@ class Simulation:
         self._summed(self.passes.density, self.passes.rho_sum)
         self.walls.fill_state(self.reals, self.ghosts, self.n_ghosts)
         if self.gradients is not None:
-            self._fallbacks += self._summed(self.gradients.run, self.gradients.sums)
+            if not self.lagged:
+                self._fallbacks += self._summed(self.gradients.run, self.gradients.sums)
             self.walls.fill_gradients(self.reals, self.ghosts, self.n_ghosts)
         self._summed(self.passes.force, self.passes.force_sum)
+        if self.lagged:  # the gradients of this state, for the next step (core/gradients.py)
+            self._fallbacks += self.gradients.commit(self.reals)
 
     def _summed(self, run, sums):
         """One pass; with exact sums re-run (at most twice) while its units do not fit its terms (core/sums.py)."""
@@ -198,6 +206,9 @@ class Simulation:
             self._fused_prime()
             return
         self._neighbours()
+        if self.lagged:  # the initial state's gradients first: one more evaluation, not counted
+            self._evaluate()
+            self._fallbacks = 0
         self._evaluate()
         self.integrator.store_work(self.reals)
         self._raise_if_failed()
@@ -220,6 +231,9 @@ class Simulation:
         """`_prime` with the fused kernels, which compiles them before the first step: with dt = 0 the kicks
         change nothing (integrate.py) but the second stores w = a.v, as store_work does, and checks the
         state, as first_bad does."""
+        if self.lagged:  # the initial state's gradients first (as `_prime`): one more evaluation, not counted
+            self._fused_advance_evaluate(0.0)
+            self.fused.counts[1] = 0
         self._fused_advance_evaluate(0.0)
         self._fused_finish(self.fused.finish(0.0, self.cfg.cfl))
 
@@ -333,6 +347,8 @@ class Simulation:
         for key, sums in self._sums().items():  # exact sums: their units are state (core/sums.py)
             if sums.units is not None:
                 d[key] = sums.units
+        if self.lagged:  # lagged gradients are state too (core/gradients.py)
+            d.update({"pair_" + name: f.to_numpy() for name, f in self.reals.pair.items()})
         return d
 
     def _sums(self):
@@ -353,6 +369,14 @@ class Simulation:
         for key, sums in self._sums().items():
             if key in snap:
                 sums.restore_units(snap[key])
+        if self.lagged:
+            missing = [name for name in self.reals.pair if "pair_" + name not in snap]
+            if missing:
+                from ..errors import ConfigError
+                raise ConfigError(f"this snapshot holds no lagged gradients ({', '.join(missing)}): it was written "
+                                  "with gradients=pass or by an older tisph; restart it with --set gradients=pass")
+            for name, f in self.reals.pair.items():
+                f.from_numpy(np.ascontiguousarray(snap["pair_" + name]))
 
     def closest_pair(self):
         """The smallest distance between two real particles now (within the support; inf if no pair)."""

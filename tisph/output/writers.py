@@ -224,7 +224,7 @@ def run_identity(scene, cfg, method, n_particles):
     count, and the physical settings (kept in the snapshot as `id_*`)."""
     return dict(scene=scene.name, dim=int(cfg.dim), n=int(cfg.n), box_lo=[float(v) for v in cfg.box_lo],
                 box_hi=[float(v) for v in cfg.box_hi], method=method, n_particles=int(n_particles),
-                physics=json.dumps(_physics(cfg), sort_keys=True))
+                physics=json.dumps(_physics(cfg, method), sort_keys=True))
 
 
 # settings a restart may change: when to stop and write, and how pictures look (not the physics)
@@ -232,8 +232,11 @@ RESTART_FREE = {"t_end", "frames", "max_steps", "method", "methods", "cfl", "see
 RESTART_FREE_OPTIONS = {"stills", "p_range", "rho_range", "res", "frame_px"}
 
 
-def _physics(cfg):
+def _physics(cfg, method):
+    from ..physics.methods import METHODS
     d = {k: v for k, v in cfg.to_dict().items() if k not in RESTART_FREE}
+    if not getattr(METHODS.get(method), "needs_gradients", False):
+        d.pop("gradients", None)  # when gradients are computed: a setting of second-order methods only
     d["options"] = {k: v for k, v in cfg.options.items() if k not in RESTART_FREE_OPTIONS}
     return _finite(d)
 
@@ -299,6 +302,8 @@ def check_snapshot(snap, identity):
                 diffs.append(f"{label} {_show(a)} (this run: {_show(b)})")
         if not diffs and "physics" in theirs:
             a, b = json.loads(str(theirs["physics"])), json.loads(identity["physics"])
+            if "gradients" in b and "gradients" not in a:  # an older tisph: its gradients had their own pass
+                a["gradients"] = "pass"
             for key in sorted(set(a) | set(b)):
                 if key == "options":
                     for o in sorted(set(a.get(key, {})) | set(b.get(key, {}))):
