@@ -4,6 +4,7 @@
     python benchmarks/step_cost.py 201 riemann@gaussian riemann@gaussian-tc   # method@kernel
     python benchmarks/step_cost.py --fast-math off 81 riemann+float riemann+exact  # method+sums (core/sums.py)
     python benchmarks/step_cost.py --fast-math off --profile 321 riemann+exact   # and the time of each kernel
+    python benchmarks/step_cost.py 315 riemann riemann-muscl riemann-muscl:gradients=pass   # method:key=value,...
 
 fast-math is one setting per process (tisph's default unless --fast-math on|off): compare float sums with
 fast-math (the default elsewhere) against exact sums without it (the implosion's default) in two runs.
@@ -62,10 +63,11 @@ def main(argv):
     sc = load_scene(SCENES_DIR / "implosion.py")
     sims = {}
     for m in methods:
-        m_k, _, sums = m.partition("+")
+        spec, _, kv = m.partition(":")
+        m_k, _, sums = spec.partition("+")
         method, _, kernel = m_k.partition("@")
         cfg = sc.resolve([("n", n), ("t_end", 1.0)] + ([("kernel", kernel)] if kernel else [])
-                         + ([("sums", sums)] if sums else []))
+                         + ([("sums", sums)] if sums else []) + [tuple(a.split("=")) for a in kv.split(",") if a])
         sims[m] = Simulation(cfg, sc.initial_state(cfg), method=method)
     for s in sims.values():
         for _ in range(3):
