@@ -120,6 +120,7 @@ def tiny_scene(tmp_path, patch="pass", extra=""):
     ([TUBE, "--fp", "f16"], 2, ["unknown precision"]),
     ([TUBE, "--renderer", "povray"], 2, ["unknown renderer 'povray'"]),
     ([TUBE, "--set", "layout=diagonal"], 2, ["unknown layout 'diagonal'"]),
+    ([TUBE, "--set", "gradients=later"], 2, ["gradients must be one of lagged, pass", "'later'"]),
     ([ROOT / "scenes" / "nowhere.py"], 2, ["not found"]),
 ])
 def test_names_and_keys(capsys, tmp_path, args, code, words):
