@@ -34,6 +34,7 @@ CONFIG = SimConfig(
     ),
 )
 R_CORE, R_RING = 0.2, 0.4      # the two kinks of the velocity profile
+KINK_BAND = 0.05               # half-width of the bands around the kinks in error_norms' split of L1(v_phi)
 P_OUTER = 3.0 + 4.0 * np.log(2.0)
 
 
@@ -87,12 +88,19 @@ def error_norms(cfg, state):
       L1_vr      = mean_i |v_r,i|                        (the exact radial velocity is 0)
       Linf_vphi  = max_i |v_phi,i - v_phi(r_i)|
       L1_p       = mean_i |p_i - p(r_i)|                 (p from the summation density and u)
+      L1_vphi_kinks, L1_vphi_smooth                      L1_vphi split in two shares that add up to it: the
+                 particles within KINK_BAND of a kink of v_phi (r = 0.2, 0.4: the slope jumps there, and a
+                 linear reconstruction is first order whatever its limiter) and the others (where the profile
+                 is smooth); the bands are fixed in r, the same at every n, so each share has its own order
     v_phi,i = (x_i v_y,i - y_i v_x,i) / r_i, v_r,i = (x_i . v_i) / r_i (both 0 for a particle at r = 0)."""
     x, v = np.asarray(state["x"], float), np.asarray(state["v"], float)
     r, vphi, vr = polar(x, v)
     disc = r < 0.5
     err = np.abs(vphi - v_phi(r))[disc]
     out = dict(L1_vphi=float(err.mean()), L1_vr=float(np.abs(vr[disc]).mean()), Linf_vphi=float(err.max()))
+    rd = r[disc]
+    kink = (np.abs(rd - R_CORE) < KINK_BAND) | (np.abs(rd - R_RING) < KINK_BAND)
+    out.update(L1_vphi_kinks=float(err[kink].sum() / err.size), L1_vphi_smooth=float(err[~kink].sum() / err.size))
     if "p" in state:
         out["L1_p"] = float(np.abs(np.asarray(state["p"], float) - pressure(r))[disc].mean())
     return out

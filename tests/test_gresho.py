@@ -63,6 +63,23 @@ def test_error_norms_see_a_perturbation():
     r = np.hypot(init.x[:, 0], init.x[:, 1])
     norms = SCENE.hook("error_norms")(cfg, dict(x=init.x, v=v, m=init.m))
     assert norms["L1_vphi"] == pytest.approx(0.1 * GRESHO.v_phi(r)[r < 0.5].mean(), rel=1e-12)
+    assert norms["L1_vphi_kinks"] + norms["L1_vphi_smooth"] == pytest.approx(norms["L1_vphi"], rel=1e-14)
+
+
+def test_error_norms_split_the_kinks_from_the_smooth_profile():
+    """A perturbation only within KINK_BAND of r = 0.2 and 0.4 shows in L1_vphi_kinks alone, one only outside
+    them in L1_vphi_smooth alone; the shares add up to L1_vphi."""
+    cfg = _cfg(64)
+    init = SCENE.initial_state(cfg)
+    r = np.hypot(init.x[:, 0], init.x[:, 1])
+    near = (np.abs(r - 0.2) < GRESHO.KINK_BAND) | (np.abs(r - 0.4) < GRESHO.KINK_BAND)
+    assert 0 < near.sum() < (r < 0.5).sum()
+    for where, key, other in ((near, "L1_vphi_kinks", "L1_vphi_smooth"), (~near, "L1_vphi_smooth", "L1_vphi_kinks")):
+        v = np.where(where[:, None], 1.1 * init.v, init.v)
+        norms = SCENE.hook("error_norms")(cfg, dict(x=init.x, v=v, m=init.m))
+        expect = 0.1 * GRESHO.v_phi(r)[(r < 0.5) & where].sum() / (r < 0.5).sum()
+        assert norms[key] == pytest.approx(expect, rel=1e-12) and norms[other] < 1e-15
+        assert norms[key] + norms[other] == pytest.approx(norms["L1_vphi"], rel=1e-14)
 
 
 # ---------------------------------------------------------------- a few SPH steps
@@ -93,14 +110,19 @@ def test_few_steps_conserve_and_stay_symmetric(cpu64, method):
 def test_study_fits_the_order_and_writes_the_table():
     from tisph.studies.gresho_order import orders, table
     rows = [dict(method=m, n=n, N=n * n, status="completed", steps=10 * n, wall_s=1.0, particle_steps_per_s=1e6,
-                 L1_vphi=3.0 * n ** -p, Linf_vphi=1.0, L1_vr=0.1, energy_drift=1e-9)
+                 L1_vphi=3.0 * n ** -p, Linf_vphi=1.0, L1_vr=0.1, energy_drift=1e-9,
+                 L1_vphi_smooth=2.0 * n ** -(p + 0.5), L1_vphi_kinks=3.0 * n ** -p - 2.0 * n ** -(p + 0.5))
             for m, p in (("classic", 0.5), ("riemann", 1.5)) for n in (32, 64, 128)]
     rows.append(dict(method="riemann", n=256, status="failed", failure="run failed at step 3"))
     fits = orders(rows)
     assert fits["classic"]["fitted"] == pytest.approx(0.5) and fits["riemann"]["fitted"] == pytest.approx(1.5)
     assert fits["riemann"]["n"] == [32, 64, 128] and fits["riemann"]["local"] == pytest.approx([1.5, 1.5])
-    md = table(rows, fits, "# test")
-    assert "| riemann | 1.50 | 32–128 (3 points) |" in md and "failed: run failed at step 3" in md
+    shares = {k: orders(rows, k) for k in ("L1_vphi_smooth", "L1_vphi_kinks")}
+    assert shares["L1_vphi_smooth"]["riemann"]["fitted"] == pytest.approx(2.0)
+    md = table(rows, fits, "# test", shares)
+    kinks = f"{shares['L1_vphi_kinks']['riemann']['fitted']:.2f}"
+    assert f"| riemann | 1.50 | 2.00 | {kinks} | 32–128 (3 points) |" in md and "failed: run failed at step 3" in md
+    assert "| riemann | 1.50 | — | — | 32–128 (3 points) |" in table(rows, fits, "# without the shares")
 
 
 def test_study_runs_end_to_end(tmp_path, capsys):

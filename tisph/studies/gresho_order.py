@@ -9,7 +9,9 @@ tisph.core.simulation.Simulation directly (no frames, snapshots or CSV). Recorde
   particle_steps_per_s              N steps / wall_s
   energy_drift, symmetry            |E(t_end) - E(0)| / E(0); the quarter-turn defect of the scene
 Per method: the observed order p of L1(v_phi) ~ n^-p fitted over all given n (tisph.analysis.metrics.fit_order),
-and the local order between consecutive n, log(e_k / e_k+1) / log(n_k+1 / n_k). A failed run (physics.md §10)
+and the local order between consecutive n, log(e_k / e_k+1) / log(n_k+1 / n_k); also the fitted orders of
+L1(v_phi)'s two shares, the particles within 0.05 of the profile's kinks (r = 0.2, 0.4) and the others (the
+scene's error_norms: what caps the order, docs/second_order.md S14). A failed run (physics.md §10)
 is recorded with its message and left out of the fit. Outputs under --out (default runs/gresho): results.json,
 results.md (the table, also printed).
 
@@ -100,8 +102,13 @@ def _f(x, fmt):
     return "—" if x is None or (isinstance(x, float) and not np.isfinite(x)) else format(x, fmt)
 
 
-def table(rows, fits, header):
-    """The Markdown report: one row per run, then the fitted order per method."""
+SHARES = ("L1_vphi_smooth", "L1_vphi_kinks")  # the scene's split of L1(v_phi): away from / near the kinks
+
+
+def table(rows, fits, header, shares=None):
+    """The Markdown report: one row per run, then the fitted order per method (and of the two shares of
+    L1(v_phi) in `shares`, key -> orders(rows, key), where given)."""
+    shares = shares or {}
     lines = [header, "", "| method | n | N | steps | wall [s] | particle-steps/s | L1(v_φ) | local order | "
              "L∞(v_φ) | L1(v_r) | energy drift | status |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in sorted(rows, key=lambda r: (list(fits).index(r["method"]) if r["method"] in fits else 99, r["n"])):
@@ -113,10 +120,12 @@ def table(rows, fits, header):
                      f"{_f(r.get('wall_s'), '.1f')} | {_f(r.get('particle_steps_per_s'), '.3g')} | "
                      f"{_f(r.get('L1_vphi'), '.4g')} | {_f(local, '.2f')} | {_f(r.get('Linf_vphi'), '.3g')} | "
                      f"{_f(r.get('L1_vr'), '.3g')} | {_f(r.get('energy_drift'), '.2g')} | {status} |")
-    lines += ["", "| method | fitted order of L1(v_φ) | over n |", "|---|---|---|"]
+    lines += ["", "| method | fitted order of L1(v_φ) | its share away from the kinks | near the kinks | over n |",
+              "|---|---|---|---|---|"]
     for method, fit in fits.items():
         span = f"{fit['n'][0]}–{fit['n'][-1]} ({len(fit['n'])} points)" if fit["n"] else "—"
-        lines.append(f"| {method} | {_f(fit['fitted'], '.2f')} | {span} |")
+        part = [_f(shares[k].get(method, {}).get("fitted"), ".2f") if k in shares else "—" for k in SHARES]
+        lines.append(f"| {method} | {_f(fit['fitted'], '.2f')} | {part[0]} | {part[1]} | {span} |")
     return "\n".join(lines) + "\n"
 
 
@@ -162,15 +171,16 @@ def main(argv=None):
         print(f"gresho {tasks[k]['method']:>14s} n = {tasks[k]['n']:4d}: {msg}", file=sys.stderr, flush=True)
     rows = [done[i] for i in sorted(done)]
     fits = orders(rows)
+    shares = {k: orders(rows, k) for k in SHARES}
     from ..output.writers import git_revision, package_versions, write_json
     command = "python -m tisph.studies.gresho_order " + " ".join(sys.argv[1:] if argv is None else argv)
     header = (f"# Gresho-Chan vortex: L1(v_φ) at t = {a.t_end:g} ({a.arch} {a.fp}; {started})\n\n"
               f"`{command.strip()}`")
-    md = table(rows, fits, header)
+    md = table(rows, fits, header, shares)
     write_json(out / "results.json", dict(command=command.strip(), started=started, arch=a.arch, fp=a.fp,
                                           t_end=a.t_end, sets=sets, wall_s=time.perf_counter() - t_start,
                                           versions=package_versions(), git=git_revision(), runs=rows,
-                                          orders=fits))
+                                          orders=fits, share_orders=shares))
     (out / "results.md").write_text(md)
     print(md)
     return 0
