@@ -92,6 +92,10 @@ def error_norms(cfg, state):
                  particles within KINK_BAND of a kink of v_phi (r = 0.2, 0.4: the slope jumps there, and a
                  linear reconstruction is first order whatever its limiter) and the others (where the profile
                  is smooth); the bands are fixed in r, the same at every n, so each share has its own order
+      L1_vphi_mean, L1_vphi_scatter                      the error e_i = v_phi,i - v_phi(r_i) split by radius:
+                 with e_b the mean of e over the ring b of width dx = 1/n that holds particle i, the mean of
+                 |e_b| (the error of the azimuthally averaged profile) and of |e_i - e_b| (the particle noise
+                 about it); each is at most L1_vphi + the other
     v_phi,i = (x_i v_y,i - y_i v_x,i) / r_i, v_r,i = (x_i . v_i) / r_i (both 0 for a particle at r = 0)."""
     x, v = np.asarray(state["x"], float), np.asarray(state["v"], float)
     r, vphi, vr = polar(x, v)
@@ -101,6 +105,10 @@ def error_norms(cfg, state):
     rd = r[disc]
     kink = (np.abs(rd - R_CORE) < KINK_BAND) | (np.abs(rd - R_RING) < KINK_BAND)
     out.update(L1_vphi_kinks=float(err[kink].sum() / err.size), L1_vphi_smooth=float(err[~kink].sum() / err.size))
+    e = (vphi - v_phi(r))[disc]
+    ring = np.floor(rd * cfg.n).astype(int)
+    e_ring = (np.bincount(ring, e) / np.maximum(np.bincount(ring), 1))[ring]
+    out.update(L1_vphi_mean=float(np.abs(e_ring).mean()), L1_vphi_scatter=float(np.abs(e - e_ring).mean()))
     if "p" in state:
         out["L1_p"] = float(np.abs(np.asarray(state["p"], float) - pressure(r))[disc].mean())
     return out

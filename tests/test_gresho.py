@@ -82,6 +82,30 @@ def test_error_norms_split_the_kinks_from_the_smooth_profile():
         assert norms[key] + norms[other] == pytest.approx(norms["L1_vphi"], rel=1e-14)
 
 
+def test_error_norms_split_the_profile_from_the_scatter():
+    """A velocity error that is a function of r only is all profile (L1_vphi_mean = L1_vphi, no scatter); one
+    that alternates in sign from particle to particle within each ring (an even count of each sign) has a ring
+    mean of 0: all scatter."""
+    cfg = _cfg(64)
+    init = SCENE.initial_state(cfg)
+    r = np.hypot(init.x[:, 0], init.x[:, 1])
+    tangent = np.stack([-init.x[:, 1], init.x[:, 0]], axis=1) / np.where(r > 0, r, 1.0)[:, None]
+    norms = SCENE.hook("error_norms")(cfg, dict(x=init.x, v=init.v + 0.01 * tangent, m=init.m))  # v_phi + 0.01
+    assert norms["L1_vphi"] == pytest.approx(0.01, rel=1e-9) and norms["L1_vphi_mean"] == pytest.approx(0.01, rel=1e-9)
+    assert norms["L1_vphi_scatter"] < 1e-12
+    disc = np.flatnonzero(r < 0.5)
+    ring = np.floor(r[disc] * 64).astype(int)
+    sign = np.zeros(len(r))
+    for b in np.unique(ring):  # +, -, +, - ... within each ring, the last one left at 0 if the count is odd
+        idx = disc[ring == b]
+        k = len(idx) - len(idx) % 2
+        sign[idx[:k]] = np.where(np.arange(k) % 2 == 0, 1.0, -1.0)
+    norms = SCENE.hook("error_norms")(cfg, dict(x=init.x, v=init.v + 0.01 * sign[:, None] * tangent, m=init.m))
+    assert norms["L1_vphi_mean"] < 1e-15
+    assert norms["L1_vphi_scatter"] == pytest.approx(norms["L1_vphi"], rel=1e-12)
+    assert norms["L1_vphi"] == pytest.approx(0.01 * np.abs(sign[disc]).mean(), rel=1e-9)
+
+
 # ---------------------------------------------------------------- a few SPH steps
 @pytest.mark.parametrize("method", list(GRESHO.CONFIG.methods))
 def test_few_steps_conserve_and_stay_symmetric(cpu64, method):
@@ -121,8 +145,9 @@ def test_study_fits_the_order_and_writes_the_table():
     assert shares["L1_vphi_smooth"]["riemann"]["fitted"] == pytest.approx(2.0)
     md = table(rows, fits, "# test", shares)
     kinks = f"{shares['L1_vphi_kinks']['riemann']['fitted']:.2f}"
-    assert f"| riemann | 1.50 | 2.00 | {kinks} | 32–128 (3 points) |" in md and "failed: run failed at step 3" in md
-    assert "| riemann | 1.50 | — | — | 32–128 (3 points) |" in table(rows, fits, "# without the shares")
+    assert f"| riemann | 1.50 | 2.00 | {kinks} | — | — | 32–128 (3 points) |" in md
+    assert "failed: run failed at step 3" in md
+    assert "| riemann | 1.50 | — | — | — | — | 32–128 (3 points) |" in table(rows, fits, "# without the shares")
 
 
 def test_study_runs_end_to_end(tmp_path, capsys):

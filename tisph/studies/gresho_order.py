@@ -9,9 +9,10 @@ tisph.core.simulation.Simulation directly (no frames, snapshots or CSV). Recorde
   particle_steps_per_s              N steps / wall_s
   energy_drift, symmetry            |E(t_end) - E(0)| / E(0); the quarter-turn defect of the scene
 Per method: the observed order p of L1(v_phi) ~ n^-p fitted over all given n (tisph.analysis.metrics.fit_order),
-and the local order between consecutive n, log(e_k / e_k+1) / log(n_k+1 / n_k); also the fitted orders of
-L1(v_phi)'s two shares, the particles within 0.05 of the profile's kinks (r = 0.2, 0.4) and the others (the
-scene's error_norms: what caps the order, docs/second_order.md S14). A failed run (physics.md §10)
+and the local order between consecutive n, log(e_k / e_k+1) / log(n_k+1 / n_k); also the fitted orders of the
+parts of L1(v_phi) that the scene's error_norms gives: its shares within 0.05 of the profile's kinks (r = 0.2,
+0.4) and away from them, and the error of the azimuthally averaged profile and the particle scatter about it
+(what caps the order, docs/second_order.md S14). A failed run (physics.md §10)
 is recorded with its message and left out of the fit. Outputs under --out (default runs/gresho): results.json,
 results.md (the table, also printed).
 
@@ -102,7 +103,10 @@ def _f(x, fmt):
     return "—" if x is None or (isinstance(x, float) and not np.isfinite(x)) else format(x, fmt)
 
 
-SHARES = ("L1_vphi_smooth", "L1_vphi_kinks")  # the scene's split of L1(v_phi): away from / near the kinks
+# the scene's splits of L1(v_phi) (scenes/gresho.py error_norms): its share away from / near the kinks, and the
+# error of the azimuthally averaged profile / the particle scatter about it
+SHARES = {"L1_vphi_smooth": "away from the kinks", "L1_vphi_kinks": "near the kinks",
+          "L1_vphi_mean": "azimuthal mean", "L1_vphi_scatter": "scatter"}
 
 
 def table(rows, fits, header, shares=None):
@@ -120,12 +124,12 @@ def table(rows, fits, header, shares=None):
                      f"{_f(r.get('wall_s'), '.1f')} | {_f(r.get('particle_steps_per_s'), '.3g')} | "
                      f"{_f(r.get('L1_vphi'), '.4g')} | {_f(local, '.2f')} | {_f(r.get('Linf_vphi'), '.3g')} | "
                      f"{_f(r.get('L1_vr'), '.3g')} | {_f(r.get('energy_drift'), '.2g')} | {status} |")
-    lines += ["", "| method | fitted order of L1(v_φ) | its share away from the kinks | near the kinks | over n |",
-              "|---|---|---|---|---|"]
+    lines += ["", "| method | fitted order of L1(v_φ) | " + " | ".join(SHARES.values()) + " | over n |",
+              "|---" * (len(SHARES) + 3) + "|"]
     for method, fit in fits.items():
         span = f"{fit['n'][0]}–{fit['n'][-1]} ({len(fit['n'])} points)" if fit["n"] else "—"
         part = [_f(shares[k].get(method, {}).get("fitted"), ".2f") if k in shares else "—" for k in SHARES]
-        lines.append(f"| {method} | {_f(fit['fitted'], '.2f')} | {part[0]} | {part[1]} | {span} |")
+        lines.append(f"| {method} | {_f(fit['fitted'], '.2f')} | " + " | ".join(part) + f" | {span} |")
     return "\n".join(lines) + "\n"
 
 
