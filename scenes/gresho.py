@@ -16,6 +16,8 @@ solution is the initial state at every time; `error_norms` gives L1(v_phi) again
 once by t = 1.26, so t = 1 is most of a turn).
     python -m tisph scenes/gresho.py                      # n = 64, classic and riemann, to t = 1
 Order study (n = 32 ... 256):  python -m tisph.studies.gresho_order
+At h = 1.3 dx the particle noise of the sheared lattice caps riemann-muscl-cg's order near 1 (0.97 over 64-256);
+with 1.5x the neighbours (--set h_factor=1.6) every method's order rises, its own to 1.08 (second_order.md S14).
 """
 import numpy as np
 
