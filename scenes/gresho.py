@@ -102,13 +102,13 @@ def error_norms(cfg, state):
     x, v = np.asarray(state["x"], float), np.asarray(state["v"], float)
     r, vphi, vr = polar(x, v)
     disc = r < 0.5
-    err = np.abs(vphi - v_phi(r))[disc]
+    e = (vphi - v_phi(r))[disc]
+    err = np.abs(e)
     out = dict(L1_vphi=float(err.mean()), L1_vr=float(np.abs(vr[disc]).mean()), Linf_vphi=float(err.max()))
     rd = r[disc]
     kink = (np.abs(rd - R_CORE) < KINK_BAND) | (np.abs(rd - R_RING) < KINK_BAND)
     out.update(L1_vphi_kinks=float(err[kink].sum() / err.size), L1_vphi_smooth=float(err[~kink].sum() / err.size))
-    e = (vphi - v_phi(r))[disc]
-    ring = np.floor(rd * cfg.n).astype(int)
+    ring = np.floor(rd * cfg.n).astype(int)  # rings of width dx = 1/n (the box is 1 wide)
     e_ring = (np.bincount(ring, e) / np.maximum(np.bincount(ring), 1))[ring]
     out.update(L1_vphi_mean=float(np.abs(e_ring).mean()), L1_vphi_scatter=float(np.abs(e - e_ring).mean()))
     if "p" in state:

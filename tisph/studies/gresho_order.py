@@ -110,8 +110,8 @@ SHARES = {"L1_vphi_smooth": "away from the kinks", "L1_vphi_kinks": "near the ki
 
 
 def table(rows, fits, header, shares=None):
-    """The Markdown report: one row per run, then the fitted order per method (and of the two shares of
-    L1(v_phi) in `shares`, key -> orders(rows, key), where given)."""
+    """The Markdown report: one row per run, then the fitted order per method, and of each part of L1(v_phi)
+    in SHARES (`shares`: key -> orders(rows, key); "—" where not given)."""
     shares = shares or {}
     lines = [header, "", "| method | n | N | steps | wall [s] | particle-steps/s | L1(v_φ) | local order | "
              "L∞(v_φ) | L1(v_r) | energy drift | status |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
