@@ -22,10 +22,15 @@ from tisph.core.simulation import Simulation
 from tisph.scene import SCENES_DIR, load_scene
 
 
+def _sets(kv):
+    """`key=value,...` -> [(key, value), ...] for sc.resolve."""
+    return [tuple(a.split("=", 1)) for a in kv.split(",") if a]
+
+
 def method_and_sets(spec, n):
     """`method:key=value,...` -> (method, the scene overrides with n and a far t_end) for sc.resolve."""
     method, _, kv = spec.partition(":")
-    return method, [("n", n), ("t_end", 10.0)] + [tuple(a.split("=")) for a in kv.split(",") if a]
+    return method, [("n", n), ("t_end", 10.0)] + _sets(kv)
 
 
 def warmed(sc, cfg, method, t0=0.0, warm=2):
@@ -67,7 +72,7 @@ def main(argv):
         m_k, _, sums = spec.partition("+")
         method, _, kernel = m_k.partition("@")
         cfg = sc.resolve([("n", n), ("t_end", 1.0)] + ([("kernel", kernel)] if kernel else [])
-                         + ([("sums", sums)] if sums else []) + [tuple(a.split("=")) for a in kv.split(",") if a])
+                         + ([("sums", sums)] if sums else []) + _sets(kv))
         sims[m] = Simulation(cfg, sc.initial_state(cfg), method=method)
     for s in sims.values():
         for _ in range(3):

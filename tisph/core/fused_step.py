@@ -40,6 +40,8 @@ and where the flow changes 16x, not in a step of a settled run.
 """
 import taichi as ti
 
+from .particles import field_like
+
 
 class FusedStep:
     """The kernels over `reals` and `ghosts` (a new FusedStep when the ghosts are replaced)."""
@@ -135,9 +137,7 @@ class FusedStep:
 
 def _saved_like(reals):
     """Fields like reals.permuted (and two counters) to keep a step's starting state in."""
-    fields = [((ti.Matrix.field(f.n, f.m, f.dtype, shape=reals.n) if f.ndim == 2  # lagged grad v (carried)
-                else ti.Vector.field(f.n, f.dtype, shape=reals.n)) if isinstance(f, ti.MatrixField)
-               else ti.field(f.dtype, shape=reals.n)) for f in reals.permuted]
+    fields = [field_like(f, f.dtype, shape=reals.n) for f in reals.permuted]
     return fields, ti.field(ti.i64, shape=2)
 
 

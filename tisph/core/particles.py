@@ -47,17 +47,13 @@ class RealParticles:
         self.vsig = ti.field(float)   # max_j signal velocity v_sig,ij (physics.md §9)
         self.permuted = [self.x, self.v, self.u, self.m, self.h, self.a, self.du, self.w, self.v_half, self.u_half,
                          self.ident]
-        self.scratch = [_vec(dim) if isinstance(f, ti.MatrixField) else ti.field(ti.i32 if f is self.ident
-                                                                                  else float)
-                        for f in self.permuted]
         # one array per field (SoA): a single dense node would interleave all fields into one ~250-byte record
         # per particle, and the vectorised pair loop would then gather every neighbour load (measured 1.35-1.7x
         # slower force pass, benchmarks/NOTES.md)
         self.extra = _extra_fields(self, extra)
         self.carried = list(self.extra) if carried else []
         self.permuted += self.carried
-        self.scratch += [(ti.Matrix.field(f.n, f.m, float) if f.ndim == 2 else ti.Vector.field(f.n, float))
-                         if isinstance(f, ti.MatrixField) else ti.field(float) for f in self.carried]
+        self.scratch = [field_like(f, ti.i32 if f is self.ident else float) for f in self.permuted]
         fb = ti.FieldsBuilder()
         for f in (*self.permuted, self.rho, self.p, self.c, self.vsig, *self.scratch,
                   *(f for f in self.extra if not carried)):
@@ -158,6 +154,16 @@ class GhostParticles:
             fb.dense(ti.i, capacity).place(f)
         self._tree = fb.finalize()
 
+
+
+def field_like(f, dtype=float, shape=None):
+    """A new field of f's kind (scalar, or vector or matrix of f's sizes) holding `dtype`; unplaced unless
+    `shape` is given (an unplaced field has no dtype yet, so the caller names it)."""
+    if isinstance(f, ti.MatrixField):
+        if f.ndim == 2:
+            return ti.Matrix.field(f.n, f.m, dtype, shape=shape)
+        return ti.Vector.field(f.n, dtype, shape=shape)
+    return ti.field(dtype, shape=shape)
 
 
 def _extra_fields(owner, extra):
