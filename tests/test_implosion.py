@@ -179,17 +179,21 @@ def test_early_time_diagonal_is_the_planar_riemann_problem(early):
     cfg, sim, _ = early
     st = sim.state()
     dx = 0.3 / 121
-    # Given the particles on the diagonal (|x - y| < dx) at t = 0.05, before the shock reaches the corner
-    # (it is at s = 0.013 of 0 < s < 0.42) and before the waves from the diaphragm's wall junctions arrive,
-    on = np.abs(st["x"][:, 0] - st["x"][:, 1]) < dx
+    # Given the particles on the diagonal at t = 0.05, before the shock reaches the corner (it is at s = 0.013
+    # of 0 < s < 0.42) and before the waves from the diaphragm's wall junctions arrive: the lattice diagonal
+    # x = y, whose particles stay on it bit for bit by the mirror symmetry (|x - y| < dx/2, as the bench's
+    # implosion; with |x - y| < dx the neighbouring rows, initially at |x - y| = dx, came in or stayed out by
+    # round-off and by the flow: 84-128 particles in the window depending on the method, against 48 here,
+    # docs/second_order.md S15),
+    on = np.abs(st["x"][:, 0] - st["x"][:, 1]) < 0.5 * dx
     s = (st["x"][on, 0] + st["x"][on, 1]) / np.sqrt(2.0)
     rho_e, v_e, p_e = SCENE.hook("exact_diagonal")(cfg, s, sim.t)
     window = (0.05, 0.25)  # excludes the shock at the corner (s < 0.05); holds the contact and rarefaction
     l1 = l1_error(s, st["rho"][on], rho_e, window)
     # Then L1(rho) against the exact planar solution is below the resolution bound TV x 2h / L: SPH smears
     # each unit of the profile's total variation TV (contact 0.23 + rarefaction 0.54 in the window) over a
-    # zone of about 2h, over a window of length L = 0.2 (first order in h; measured 0.022 at n = 61 and
-    # 0.0134 at n = 121, i.e. about half the bound; with `density=energy` 0.0207 and 0.0079)
+    # zone of about 2h, over a window of length L = 0.2 (first order in h; measured 0.0217 at n = 61 and
+    # 0.0114 at n = 121, i.e. about half the bound; with `density=energy` 0.0144 and 0.0086)
     s_fine = np.linspace(*window, 4001)
     tv = np.abs(np.diff(SCENE.hook("exact_diagonal")(cfg, s_fine, sim.t)[0])).sum()
     h = cfg.options["h_factor"] * dx
