@@ -12,7 +12,7 @@ paper's exact set-up is `--set kernel=gaussian`. Density: the paper's eq. (1) by
 paper's figures (classic's pressure error at the contact); `--set density=energy` (tisph/physics/density.py,
 docs/physics.md §2a) keeps the pressure smooth and the density sharp at the contact between the two gases
 (8:1 masses on one lattice), where eq. (1) smooths the density jump over the kernel: the early diagonal
-error falls 1.6-1.8x for every method and classic's contact pressure error goes. The shock runs into the corner, reflects,
+error falls 1.3-1.9x (riemann-muscl 1.8x, docs/second_order.md S15) and classic's contact pressure error goes. The shock runs into the corner, reflects,
 and drives a jet along the diagonal; the flow stays symmetric about x = y, bitwise: the neighbour sums are
 order-independent fixed-point sums and the arithmetic IEEE (`sums = "exact"`, tisph/core/sums.py; docs/symmetry.md),
 since float sums seed an asymmetry at round-off that the unstable contact grows to 1e-7 by t = 0.6 at

@@ -229,6 +229,36 @@ def test_shock_tube_second_order_beats_riemann(cpu64):
 
 
 @pytest.mark.slow
+def test_implosion_diagonal_second_order_beats_riemann(cpu64):
+    # Given the implosion (scenes/implosion.py) at n = 61 to t = 0.05, the particles on the lattice diagonal x = y
+    # (they stay on it by the mirror symmetry), against the exact planar Riemann problem along it, over the window
+    # of tests/test_implosion.py: the contact part s in (0.05, 0.09) and the rest (0.09, 0.25), the rarefaction and
+    # the plateau (docs/second_order.md S15),
+    from tisph.analysis.metrics import l1_error
+    sc = load_scene(SCENES_DIR / "implosion.py")
+    res = {}
+    for method, density in (("riemann", "mass"), ("riemann-muscl", "mass"), ("riemann-muscl", "energy")):
+        cfg = sc.resolve([("n", 61), ("density", density)])
+        sim = Simulation(cfg, sc.initial_state(cfg), method=method)
+        sim.run(0.05)
+        st = sim.state()
+        on = np.abs(st["x"][:, 0] - st["x"][:, 1]) < 0.5 * 0.3 / 61
+        s = st["x"][on].sum(axis=1) / np.sqrt(2.0)
+        rho_e = sc.hook("exact_diagonal")(cfg, s, sim.t)[0]
+        res[method, density] = [l1_error(s, st["rho"][on], rho_e, w) for w in ((0.05, 0.25), (0.05, 0.09), (0.09, 0.25))]
+    print({k: [f"{e:.4f}" for e in v] for k, v in res.items()})
+    # Then riemann-muscl's L1(rho) is below riemann's (measured 0.0158 against 0.0217), and so is its error away
+    # from the contact (0.0104 against 0.0157): the reconstruction removes the first-order dissipation where the
+    # flow is smooth,
+    assert res["riemann-muscl", "mass"][0] < res["riemann", "mass"][0]
+    assert res["riemann-muscl", "mass"][2] < res["riemann", "mass"][2]
+    # and the energy-weighted density at least halves its contact error (measured 0.0081 against 0.0329): eq. (1)
+    # smooths the 8:1 jump of the particle masses over the kernel, the energy-weighted sum of the pressure-like
+    # m u does not, since the pressure is continuous across a contact (docs/physics.md §2a)
+    assert res["riemann-muscl", "energy"][1] < 0.5 * res["riemann-muscl", "mass"][1]
+
+
+@pytest.mark.slow
 def test_gresho_error_falls_faster_than_riemanns(cpu64):
     # Given the Gresho-Chan vortex (scenes/gresho.py, smooth and stationary) at n = 32 and 64 to t = 1, as in
     # the order study (tisph.studies.gresho_order; at t = 0.5 both methods still reduce the error alike, 1.62x:
