@@ -1,6 +1,8 @@
 """A grid reference for the implosion's first instants: 2D Euler on the quarter box by a finite-volume scheme.
 
     python benchmarks/implosion_grid_reference.py --cells 400 --t 0.04 --sph riemann:121 riemann-muscl:121
+    python benchmarks/implosion_grid_reference.py --box --cells 800 --t 0.05 --sph classic:121 riemann-muscl:121 \
+        riemann-muscl:121:density=energy        # whole-box L1(rho) against the grid
 
 The quarter box [0, 0.3]^2 of scenes/implosion.py (rho = 0.125, p = 0.14 where x + y < 0.15, rho = p = 1 elsewhere,
 gamma = 1.4, reflecting walls) on a grid of cells x cells, MUSCL-Hancock in primitive variables with van Leer
@@ -143,6 +145,41 @@ def grid_wall_jet(cells, t, columns=6):
     return steps, rows
 
 
+def sample(xc, q, x):
+    """Bilinear interpolation of the cell-centred field q (cells x cells, centres xc on both axes) at the points
+    x (N, 2); between the outermost centres and the walls the nearest centre's value."""
+    dx = xc[1] - xc[0]
+    f = np.clip((x - xc[0]) / dx, 0.0, len(xc) - 1.0 - 1e-12)
+    i = np.floor(f).astype(int)
+    w = f - i
+    i1 = np.minimum(i + 1, len(xc) - 1)
+    return ((1 - w[:, 0]) * ((1 - w[:, 1]) * q[i[:, 0], i[:, 1]] + w[:, 1] * q[i[:, 0], i1[:, 1]])
+            + w[:, 0] * ((1 - w[:, 1]) * q[i1[:, 0], i[:, 1]] + w[:, 1] * q[i1[:, 0], i1[:, 1]]))
+
+
+def sph_state(method, n, t, sets=()):
+    """(Simulation, state) of the implosion at n run to t with the scene's settings plus `sets` (key, value)."""
+    from tisph import backend
+    backend.init("cpu", "f64", quiet=True)
+    from tisph.core.simulation import Simulation
+    from tisph.scene import SCENES_DIR, load_scene
+    sc = load_scene(SCENES_DIR / "implosion.py")
+    cfg = sc.resolve([("n", n)] + list(sets))
+    sim = Simulation(cfg, sc.initial_state(cfg), method=method)
+    sim.run(t)
+    return sim, sim.state()
+
+
+def box_l1(xc, rho_grid, st, wall_band=0.02):
+    """L1(rho) of the particles against the grid over the whole quarter box: (particle mean, volume-weighted
+    mean, mean within wall_band of the walls x = 0 and y = 0, mean elsewhere)."""
+    x = st["x"]
+    e = np.abs(st["rho"] - sample(xc, rho_grid, x))
+    vol = st["m"] / st["rho"]
+    wall = (x[:, 0] < wall_band) | (x[:, 1] < wall_band)
+    return float(e.mean()), float(np.sum(e * vol) / vol.sum()), float(e[wall].mean()), float(e[~wall].mean())
+
+
 def sph_wall_jet(method, n, t, layers=4):
     """(steps, [(x, lowest v_y, its y)] for the first `layers` lattice columns of particles, SPH at time t)."""
     from tisph import backend
@@ -168,7 +205,20 @@ def main(argv=None):
     p.add_argument("--cells", type=int, nargs="+", default=[400])
     p.add_argument("--t", type=float, default=0.04)
     p.add_argument("--sph", nargs="*", default=[], help="method:n, e.g. riemann-muscl:121")
+    p.add_argument("--box", action="store_true", help="instead: whole-box L1(rho) of each --sph run (the scene's "
+                   "exact sums; method:n or method:n:key=value,...) against the finest grid, at --t")
     a = p.parse_args(argv)
+    if a.box:
+        xc, W, steps = run(max(a.cells), a.t)
+        print(f"grid {max(a.cells)}^2 to t = {a.t}, {steps} steps")
+        for spec in a.sph:
+            method, n, *kv = spec.split(":")
+            sets = [tuple(item.split("=", 1)) for item in (kv[0].split(",") if kv else [])]
+            sim, st = sph_state(method, int(n), a.t, sets)
+            l1 = box_l1(xc, W[0], st)
+            print(f"{spec}: L1(rho) {l1[0]:.5f} (volume-weighted {l1[1]:.5f}; within 0.02 of the walls x = 0, y = 0 "
+                  f"{l1[2]:.5f}, elsewhere {l1[3]:.5f}), {sim.steps} steps")
+        return
     for cells in a.cells:
         steps, rows = grid_wall_jet(cells, a.t)
         print(f"grid {cells}^2, {steps} steps: " + "; ".join(f"x = {x:.4f}: {v:.3f} (y = {y:.4f})" for x, v, y in rows))
