@@ -1,0 +1,86 @@
+"""The grid reference of tisph.analysis.euler_grid (a finite-volume Euler solver, not an SPH method): it conserves,
+keeps the implosion's mirror symmetry, matches the exact planar Riemann problem along the implosion's diagonal;
+and riemann-muscl is closer to it than riemann over the implosion's whole quarter box (docs/second_order.md S15)."""
+import numpy as np
+import pytest
+
+from tisph.analysis.euler_grid import box_l1, run, sample
+from tisph.scene import SCENES_DIR, load_scene
+
+SCENE = load_scene(SCENES_DIR / "implosion.py")
+
+
+def implosion_cells(cells):
+    xc = (np.arange(cells) + 0.5) * (0.3 / cells)
+    X, Y = np.meshgrid(xc, xc, indexing="ij")
+    low = X + Y < 0.15  # the scene's low-pressure triangle
+    return np.where(low, 0.125, 1.0), np.where(low, 0.14, 1.0)
+
+
+@pytest.fixture(scope="module")
+def grid200():
+    rho0, p0 = implosion_cells(200)
+    xc, W, steps = run(rho0, p0, 0.3, 0.05, 1.4)
+    return rho0, xc, W
+
+
+def test_sample_is_exact_for_linear_fields():
+    # Given a linear field on cell centres, Then the bilinear sample at any point between them is exact (to
+    # round-off), and beyond the outermost centres it is the nearest centre's value (to 1e-12 of a cell's
+    # difference: the clip keeps the last index inside by 1e-12)
+    xc = (np.arange(10) + 0.5) * 0.03
+    X, Y = np.meshgrid(xc, xc, indexing="ij")
+    q = 2.0 * X - 3.0 * Y + 1.0
+    pts = np.random.default_rng(1).uniform(xc[0], xc[-1], (200, 2))
+    assert np.allclose(sample(xc, q, pts), 2.0 * pts[:, 0] - 3.0 * pts[:, 1] + 1.0, rtol=0, atol=1e-14)
+    assert np.allclose(sample(xc, q, np.array([[0.0, 0.0], [0.3, 0.3]])), [q[0, 0], q[-1, -1]], rtol=0, atol=1e-12)
+
+
+def test_grid_conserves_mass_and_keeps_the_mirror_symmetry(grid200):
+    rho0, xc, W = grid200
+    dx = xc[1] - xc[0]
+    # Given the implosion on 200^2 cells to t = 0.05 (the shock has not yet reached the corner), Then the mass is
+    # that of t = 0 to round-off (a finite-volume update: the fluxes cancel between cells, and the mirrored
+    # ghost cells give zero mass flux through the walls; 1e-13 bounds ~300 steps of f64 sums over 4e4 cells),
+    assert abs(W[0].sum() - rho0.sum()) * dx * dx <= 1e-13 * rho0.sum() * dx * dx
+    # and the state is symmetric under x <-> y to round-off (the x and y sweeps are the same arithmetic with u
+    # and v swapped; only the order of the two predictor terms differs: 1e-12 of the field's range)
+    assert np.max(np.abs(W[0] - W[0].T)) <= 1e-12
+    assert np.max(np.abs(W[3] - W[3].T)) <= 1e-12
+    assert np.max(np.abs(W[1] - W[2].T)) <= 1e-12
+
+
+def test_grid_diagonal_is_the_planar_riemann_problem(grid200):
+    _, xc, W = grid200
+    cfg = SCENE.resolve([("n", 121)])
+    # Given the cells on the diagonal at t = 0.05 and the exact planar Riemann problem along it (the same
+    # exact_diagonal and window as tests/test_implosion.py),
+    s = np.sqrt(2.0) * xc
+    rho_e = SCENE.hook("exact_diagonal")(cfg, s, 0.05)[0]
+    win = (s > 0.05) & (s < 0.25)
+    l1 = np.abs(np.diag(W[0]) - rho_e)[win].mean()
+    # Then L1(rho) is below the resolution bound TV x 2 dx_s / L of a scheme that smears each jump over about
+    # two cells (dx_s = sqrt 2 dx, the cell spacing along the diagonal; TV = 0.77 in the window, L = 0.2):
+    # measured 0.0041 at 200^2 (0.0023 at 400^2) against the bound 0.0163
+    bound = 0.77 * 2.0 * np.sqrt(2.0) * (xc[1] - xc[0]) / 0.2
+    print(f"grid 200^2: diagonal L1(rho) {l1:.4f} (bound {bound:.4f})")
+    assert l1 < bound
+
+
+@pytest.mark.slow
+def test_riemann_muscl_is_closer_to_the_grid_than_riemann(cpu64, grid200):
+    from tisph.core.simulation import Simulation
+    _, xc, W = grid200
+    # Given the implosion at n = 61 to t = 0.05 (the scene's exact sums), every particle of the quarter box
+    # against the grid solution at its position,
+    l1 = {}
+    for method in ("riemann", "riemann-muscl"):
+        cfg = SCENE.resolve([("n", 61)])
+        sim = Simulation(cfg, SCENE.initial_state(cfg), method=method)
+        sim.run(0.05)
+        l1[method] = box_l1(xc, W[0], sim.state())[0]
+    print(f"whole-box L1(rho) against the 200^2 grid at n = 61: {l1}")
+    # Then riemann-muscl's L1(rho) is below riemann's (measured 0.0088 against 0.0112; 0.0058 against 0.0081 at
+    # n = 121 against 800^2 cells): its dissipation is second order where the flow is smooth. The grid's own
+    # error (200^2 and 800^2 cells differ by 0.0018 in L1(rho)) enters both alike and is smaller than the gap.
+    assert l1["riemann-muscl"] < l1["riemann"]
