@@ -11,18 +11,18 @@ implosion's diagonal.
 import numpy as np
 
 
-def prim(U, G):
+def prim(U, gamma):
     """(rho, u, v, p) from the conserved (rho, rho u, rho v, E), arrays (4, nx, ny)."""
     rho = U[0]
     u, v = U[1] / rho, U[2] / rho
-    p = (G - 1) * (U[3] - 0.5 * rho * (u * u + v * v))
+    p = (gamma - 1) * (U[3] - 0.5 * rho * (u * u + v * v))
     return np.array([rho, u, v, p])
 
 
-def cons(W, G):
+def cons(W, gamma):
     """The conserved variables from (rho, u, v, p)."""
     rho, u, v, p = W
-    return np.array([rho, rho * u, rho * v, p / (G - 1) + 0.5 * rho * (u * u + v * v)])
+    return np.array([rho, rho * u, rho * v, p / (gamma - 1) + 0.5 * rho * (u * u + v * v)])
 
 
 def reflect(W, ng=2):
@@ -44,16 +44,16 @@ def vanleer(a, b):
     return np.where(a * b > 0, 2 * a * b / np.where(a + b == 0, 1, a + b), 0.0)
 
 
-def hllc(WL, WR, G):
+def hllc(WL, WR, gamma):
     """The HLLC flux (Toro §10.4) across faces normal to x from the primitive states (rho, u normal, v tangential,
-    p) on either side, gamma G."""
+    p) on either side."""
     rl, ul, vl, pl = WL
     rr, ur, vr, pr = WR
-    cl, cr = np.sqrt(G * pl / rl), np.sqrt(G * pr / rr)
+    cl, cr = np.sqrt(gamma * pl / rl), np.sqrt(gamma * pr / rr)
     sl = np.minimum(ul - cl, ur - cr)
     sr = np.maximum(ul + cl, ur + cr)
-    el = pl / (G - 1) + 0.5 * rl * (ul * ul + vl * vl)
-    er = pr / (G - 1) + 0.5 * rr * (ur * ur + vr * vr)
+    el = pl / (gamma - 1) + 0.5 * rl * (ul * ul + vl * vl)
+    er = pr / (gamma - 1) + 0.5 * rr * (ur * ur + vr * vr)
     ss = (pr - pl + rl * ul * (sl - ul) - rr * ur * (sr - ur)) / (rl * (sl - ul) - rr * (sr - ur))
     FL = np.array([rl * ul, rl * ul * ul + pl, rl * ul * vl, (el + pl) * ul])
     FR = np.array([rr * ur, rr * ur * ur + pr, rr * ur * vr, (er + pr) * ur])
@@ -68,10 +68,10 @@ def hllc(WL, WR, G):
     return F
 
 
-def step(U, dx, dt, G, ng=2):
+def step(U, dx, dt, gamma, ng=2):
     """One MUSCL-Hancock step of the interior cells: limited slopes, the half-step predictor in primitive
     variables (both directions), face states, HLLC fluxes, the conservative update."""
-    W = reflect(prim(U, G), ng)
+    W = reflect(prim(U, gamma), ng)
     dWx = vanleer(W[:, 1:-1, :] - W[:, :-2, :], W[:, 2:, :] - W[:, 1:-1, :])  # cells 1..-2 in x
     dWy = vanleer(W[:, :, 1:-1] - W[:, :, :-2], W[:, :, 2:] - W[:, :, 1:-1])
     # restrict to cells 1..-2 in both
@@ -83,15 +83,15 @@ def step(U, dx, dt, G, ng=2):
     half[0] = r - k * (u * ax[0] + r * ax[1]) - k * (v * ay[0] + r * ay[2])
     half[1] = u - k * (u * ax[1] + ax[3] / r) - k * (v * ay[1])
     half[2] = v - k * (u * ax[2]) - k * (v * ay[2] + ay[3] / r)
-    half[3] = p - k * (u * ax[3] + G * p * ax[1]) - k * (v * ay[3] + G * p * ay[2])
+    half[3] = p - k * (u * ax[3] + gamma * p * ax[1]) - k * (v * ay[3] + gamma * p * ay[2])
     # x faces between cells i and i+1 (of the restricted array)
     WLx = half[:, :-1, :] + 0.5 * ax[:, :-1, :]
     WRx = half[:, 1:, :] - 0.5 * ax[:, 1:, :]
-    Fx = hllc(WLx, WRx, G)
+    Fx = hllc(WLx, WRx, gamma)
     WLy = half[:, :, :-1] + 0.5 * ay[:, :, :-1]
     WRy = half[:, :, 1:] - 0.5 * ay[:, :, 1:]
     sw = [0, 2, 1, 3]
-    Fy = hllc(WLy[sw], WRy[sw], G)[sw]
+    Fy = hllc(WLy[sw], WRy[sw], gamma)[sw]
     # interior cells: restricted index 1..-2 <-> U index ng..-ng (ng = 2)
     U[:, ng:-ng, ng:-ng] -= dt / dx * (Fx[:, 1:, 1:-1] - Fx[:, :-1, 1:-1]) + dt / dx * (Fy[:, 1:-1, 1:] - Fy[:, 1:-1, :-1])
     return U
