@@ -19,26 +19,31 @@ import argparse
 
 import numpy as np
 
+from step_cost import _sets  # benchmarks/step_cost.py (this folder)
+from tisph.analysis.euler_grid import box_l1, initial_cells, run
+from tisph.scene import SCENES_DIR, load_scene
 
-from tisph.analysis.euler_grid import box_l1, run
+SCENE = SCENES_DIR / "implosion.py"
 
 
 def implosion_grid(cells, t):
-    """The implosion's quarter box on cells x cells to time t: (cell centres, (rho, u, v, p), steps)."""
-    xc = (np.arange(cells) + 0.5) * (0.3 / cells)
-    X, Y = np.meshgrid(xc, xc, indexing="ij")
-    low = X + Y < 0.15  # the low-pressure triangle of scenes/implosion.py
-    return run(np.where(low, 0.125, 1.0), np.where(low, 0.14, 1.0), 0.3, t, 1.4)
+    """The scene's quarter box at t = 0 (its lattice for n = cells; the scene makes n odd) on as many cells, run to
+    time t: (cell centres, (rho, u, v, p), steps)."""
+    sc = load_scene(SCENE)
+    cfg = sc.resolve([("n", cells)])
+    lo, hi = cfg.box_lo[0], cfg.box_hi[0]
+    rho0, p0 = initial_cells(sc.initial_state(cfg), lo, hi)
+    return run(rho0, p0, hi - lo, t, cfg.gamma)
 
 
 def grid_wall_jet(cells, t, columns=6):
-    """(steps, [(x, lowest v_y, its y)] for the first `columns` columns of cells at time t)."""
+    """(cells per side, steps, [(x, lowest v_y, its y)] for the first `columns` columns of cells at time t)."""
     xc, W, steps = implosion_grid(cells, t)
     rows = []
     for i in range(columns):
         k = int(np.argmin(W[2][i]))
         rows.append((float(xc[i]), float(W[2][i, k]), float(xc[k])))
-    return steps, rows
+    return len(xc), steps, rows
 
 
 def sph_state(method, n, t, sets=()):
@@ -46,8 +51,7 @@ def sph_state(method, n, t, sets=()):
     from tisph import backend
     backend.init("cpu", "f64", quiet=True)
     from tisph.core.simulation import Simulation
-    from tisph.scene import SCENES_DIR, load_scene
-    sc = load_scene(SCENES_DIR / "implosion.py")
+    sc = load_scene(SCENE)
     cfg = sc.resolve([("n", n)] + list(sets))
     sim = Simulation(cfg, sc.initial_state(cfg), method=method)
     sim.run(t)
@@ -56,15 +60,7 @@ def sph_state(method, n, t, sets=()):
 
 def sph_wall_jet(method, n, t, layers=4):
     """(steps, [(x, lowest v_y, its y)] for the first `layers` lattice columns of particles, SPH at time t)."""
-    from tisph import backend
-    backend.init("cpu", "f64", quiet=True)
-    from tisph.core.simulation import Simulation
-    from tisph.scene import SCENES_DIR, load_scene
-    sc = load_scene(SCENES_DIR / "implosion.py")
-    cfg = sc.resolve([("n", n), ("sums", "float")])
-    sim = Simulation(cfg, sc.initial_state(cfg), method=method)
-    sim.run(t)
-    st = sim.state()
+    sim, st = sph_state(method, n, t, [("sums", "float")])
     x, v, dx = st["x"], st["v"], 0.3 / n
     rows = []
     for layer in range(layers):
@@ -84,18 +80,17 @@ def main(argv=None):
     a = p.parse_args(argv)
     if a.box:
         xc, W, steps = implosion_grid(max(a.cells), a.t)
-        print(f"grid {max(a.cells)}^2 to t = {a.t}, {steps} steps")
+        print(f"grid {len(xc)}^2 to t = {a.t}, {steps} steps")
         for spec in a.sph:
-            method, n, *kv = spec.split(":")
-            sets = [tuple(item.split("=", 1)) for item in (kv[0].split(",") if kv else [])]
-            sim, st = sph_state(method, int(n), a.t, sets)
+            method, n, kv = (spec.split(":", 2) + [""])[:3]
+            sim, st = sph_state(method, int(n), a.t, _sets(kv))
             l1 = box_l1(xc, W[0], st)
             print(f"{spec}: L1(rho) {l1[0]:.5f} (volume-weighted {l1[1]:.5f}; within 0.02 of the walls x = 0, y = 0 "
                   f"{l1[2]:.5f}, elsewhere {l1[3]:.5f}), {sim.steps} steps")
         return
     for cells in a.cells:
-        steps, rows = grid_wall_jet(cells, a.t)
-        print(f"grid {cells}^2, {steps} steps: " + "; ".join(f"x = {x:.4f}: {v:.3f} (y = {y:.4f})" for x, v, y in rows))
+        n, steps, rows = grid_wall_jet(cells, a.t)
+        print(f"grid {n}^2, {steps} steps: " + "; ".join(f"x = {x:.4f}: {v:.3f} (y = {y:.4f})" for x, v, y in rows))
     for spec in a.sph:
         method, n = spec.split(":")
         steps, rows = sph_wall_jet(method, int(n), a.t)

@@ -1,27 +1,42 @@
 """The grid reference of tisph.analysis.euler_grid (a finite-volume Euler solver, not an SPH method): it conserves,
 keeps the implosion's mirror symmetry, matches the exact planar Riemann problem along the implosion's diagonal;
 and riemann-muscl is closer to it than riemann over the implosion's whole quarter box (docs/second_order.md S15)."""
+import dataclasses
+
 import numpy as np
 import pytest
 
-from tisph.analysis.euler_grid import box_l1, run, sample
+from tisph.analysis.euler_grid import box_l1, initial_cells, run, sample
 from tisph.scene import SCENES_DIR, load_scene
 
 SCENE = load_scene(SCENES_DIR / "implosion.py")
 
 
-def implosion_cells(cells):
-    xc = (np.arange(cells) + 0.5) * (0.3 / cells)
-    X, Y = np.meshgrid(xc, xc, indexing="ij")
-    low = X + Y < 0.15  # the scene's low-pressure triangle
-    return np.where(low, 0.125, 1.0), np.where(low, 0.14, 1.0)
-
-
 @pytest.fixture(scope="module")
 def grid200():
-    rho0, p0 = implosion_cells(200)
-    xc, W, steps = run(rho0, p0, 0.3, 0.05, 1.4)
+    # the scene's own initial state on its lattice for n = 200 (the scene makes n odd: 201 cells a side, none on
+    # the diaphragm x + y = 0.15), run on as many cells to t = 0.05
+    cfg = SCENE.resolve([("n", 200)])
+    rho0, p0 = initial_cells(SCENE.initial_state(cfg), 0.0, 0.3)
+    xc, W, steps = run(rho0, p0, 0.3, 0.05, cfg.gamma)
     return rho0, xc, W
+
+
+def test_initial_cells_refuse_a_state_off_the_lattice():
+    # Given the scene's initial state, Then the cells hold its two states (the low one in the triangle x + y < 0.15),
+    cfg = SCENE.resolve([("n", 21)])
+    init = SCENE.initial_state(cfg)
+    rho0, p0 = initial_cells(init, 0.0, 0.3)
+    xc = (np.arange(21) + 0.5) * (0.3 / 21)
+    low = xc[:, None] + xc[None, :] < 0.15
+    assert np.array_equal(rho0, np.where(low, 0.125, 1.0)) and np.array_equal(p0, np.where(low, 0.14, 1.0))
+    # and a state that is not on that lattice (moved particles) or not at rest is refused in one line
+    moved = dataclasses.replace(init, x=init.x + 1e-3)
+    with pytest.raises(ValueError, match="cell-centred square lattice"):
+        initial_cells(moved, 0.0, 0.3)
+    moving = dataclasses.replace(init, v=init.v + 1.0)
+    with pytest.raises(ValueError, match="at rest"):
+        initial_cells(moving, 0.0, 0.3)
 
 
 def test_sample_is_exact_for_linear_fields():
@@ -39,7 +54,7 @@ def test_sample_is_exact_for_linear_fields():
 def test_grid_conserves_mass_and_keeps_the_mirror_symmetry(grid200):
     rho0, xc, W = grid200
     dx = xc[1] - xc[0]
-    # Given the implosion on 200^2 cells to t = 0.05 (the shock has not yet reached the corner), Then the mass is
+    # Given the implosion on 201^2 cells to t = 0.05 (the shock has not yet reached the corner), Then the mass is
     # that of t = 0 to round-off (a finite-volume update: the fluxes cancel between cells, and the mirrored
     # ghost cells give zero mass flux through the walls; 1e-13 bounds ~300 steps of f64 sums over 4e4 cells),
     assert abs(W[0].sum() - rho0.sum()) * dx * dx <= 1e-13 * rho0.sum() * dx * dx
@@ -61,9 +76,9 @@ def test_grid_diagonal_is_the_planar_riemann_problem(grid200):
     l1 = np.abs(np.diag(W[0]) - rho_e)[win].mean()
     # Then L1(rho) is below the resolution bound TV x 2 dx_s / L of a scheme that smears each jump over about
     # two cells (dx_s = sqrt 2 dx, the cell spacing along the diagonal; TV = 0.77 in the window, L = 0.2):
-    # measured 0.0041 at 200^2 (0.0023 at 400^2) against the bound 0.0163
+    # measured 0.0032 with 201^2 cells against the bound 0.0163
     bound = 0.77 * 2.0 * np.sqrt(2.0) * (xc[1] - xc[0]) / 0.2
-    print(f"grid 200^2: diagonal L1(rho) {l1:.4f} (bound {bound:.4f})")
+    print(f"grid {len(xc)}^2: diagonal L1(rho) {l1:.4f} (bound {bound:.4f})")
     assert l1 < bound
 
 
@@ -79,8 +94,8 @@ def test_riemann_muscl_is_closer_to_the_grid_than_riemann(cpu64, grid200):
         sim = Simulation(cfg, SCENE.initial_state(cfg), method=method)
         sim.run(0.05)
         l1[method] = box_l1(xc, W[0], sim.state())[0]
-    print(f"whole-box L1(rho) against the 200^2 grid at n = 61: {l1}")
-    # Then riemann-muscl's L1(rho) is below riemann's (measured 0.0088 against 0.0112; 0.0058 against 0.0081 at
+    print(f"whole-box L1(rho) against the 201^2 grid at n = 61: {l1}")
+    # Then riemann-muscl's L1(rho) is below riemann's (measured 0.0091 against 0.0115; 0.0058 against 0.0081 at
     # n = 121 against 800^2 cells): its dissipation is second order where the flow is smooth. The grid's own
     # error (200^2 and 800^2 cells differ by 0.0018 in L1(rho)) enters both alike and is smaller than the gap.
     assert l1["riemann-muscl"] < l1["riemann"]

@@ -121,6 +121,22 @@ def run(rho0, p0, length, t_end, gamma, cfl=0.25):
     return xc, prim(U, gamma)[:, ng:-ng, ng:-ng], steps
 
 
+def initial_cells(state, lo, hi):
+    """(rho0, p0) as N x N cell arrays from a scene's initial state on the cell-centred square lattice of the box
+    [lo, hi]^2, at rest (tisph.lattice.cell_centred's order, x-major: particle i N + j at cell (i, j)), so that the
+    grid starts from the scene's own state. Raises ValueError for any other initial state."""
+    x = np.asarray(state.x, float)
+    n = int(round(np.sqrt(len(x))))
+    xc = lo + (np.arange(n) + 0.5) * ((hi - lo) / n)
+    X, Y = np.meshgrid(xc, xc, indexing="ij")
+    if n * n != len(x) or not np.allclose(x, np.stack([X.ravel(), Y.ravel()], 1), rtol=0, atol=1e-12 * (hi - lo)) \
+            or state.p is None:
+        raise ValueError("the grid reference needs an initial state (rho, p) on a cell-centred square lattice")
+    if np.any(np.asarray(state.v) != 0):
+        raise ValueError("the grid reference needs an initial state at rest")
+    return np.asarray(state.rho, float).reshape(n, n), np.asarray(state.p, float).reshape(n, n)
+
+
 def sample(xc, q, x):
     """Bilinear interpolation of the cell-centred field q (cells x cells, centres xc on both axes) at the points
     x (N, 2); between the outermost centres and the walls the nearest centre's value."""
