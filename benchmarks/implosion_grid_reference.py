@@ -6,9 +6,11 @@
 
 The quarter box [0, 0.3]^2 of scenes/implosion.py (rho = 0.125, p = 0.14 where x + y < 0.15, rho = p = 1 elsewhere,
 gamma = 1.4, reflecting walls) on a grid of cells x cells by tisph.analysis.euler_grid (MUSCL-Hancock, HLLC).
+The grid starts from the scene's own initial state on its lattice for n = cells (odd: no cell on the diaphragm).
 A check, not a solver of the project: it conserves mass to round-off; along the diagonal at t = 0.05 with
-400^2 cells its L1(rho) against the exact planar Riemann problem (the scene's exact_diagonal) over
-0.05 < s < 0.25 is 0.0023, and 400^2 and 800^2 cells differ by 0.0006 in L1(rho) over the box.
+201^2 cells its L1(rho) against the exact planar Riemann problem (the scene's exact_diagonal) over
+0.05 < s < 0.25 is 0.0032 (tests/test_grid_reference.py), and grids of 400^2 and 800^2 cells differed by
+0.0006 in L1(rho) over the box.
 
 It prints the lowest v_y (the flow along the wall x = 0, towards the corner) in each of the first columns of
 cells, and the same for the first layers of particles of each SPH run named by --sph (method:n; float sums):
@@ -61,7 +63,8 @@ def sph_state(method, n, t, sets=()):
 def sph_wall_jet(method, n, t, layers=4):
     """(steps, [(x, lowest v_y, its y)] for the first `layers` lattice columns of particles, SPH at time t)."""
     sim, st = sph_state(method, n, t, [("sums", "float")])
-    x, v, dx = st["x"], st["v"], 0.3 / n
+    x, v = st["x"], st["v"]
+    dx = 0.3 / round(np.sqrt(len(x)))  # the scene's lattice (it makes n odd)
     rows = []
     for layer in range(layers):
         sel = np.abs(x[:, 0] - (layer + 0.5) * dx) < 0.5 * dx

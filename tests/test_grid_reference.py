@@ -95,7 +95,8 @@ def test_riemann_muscl_is_closer_to_the_grid_than_riemann(cpu64, grid200):
         sim.run(0.05)
         l1[method] = box_l1(xc, W[0], sim.state())[0]
     print(f"whole-box L1(rho) against the 201^2 grid at n = 61: {l1}")
-    # Then riemann-muscl's L1(rho) is below riemann's (measured 0.0091 against 0.0115; 0.0058 against 0.0081 at
-    # n = 121 against 800^2 cells): its dissipation is second order where the flow is smooth. The grid's own
-    # error (200^2 and 800^2 cells differ by 0.0018 in L1(rho)) enters both alike and is smaller than the gap.
+    # Then riemann-muscl's L1(rho) is below riemann's (measured 0.0091 against 0.0115; 0.0059 against 0.0082 at
+    # n = 121 against 801^2 cells): its dissipation is second order where the flow is smooth. The grid's own
+    # error (even grids of 200^2 and 800^2 cells differed by 0.0018 in L1(rho)) enters both alike and is smaller
+    # than the gap.
     assert l1["riemann-muscl"] < l1["riemann"]
