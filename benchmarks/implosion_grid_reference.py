@@ -2,7 +2,7 @@
 
     python benchmarks/implosion_grid_reference.py --cells 400 --t 0.04 --sph riemann:121 riemann-muscl:121
     python benchmarks/implosion_grid_reference.py --box --cells 800 --t 0.05 --sph classic:121 riemann-muscl:121 \
-        riemann-muscl:121:density=energy        # whole-box L1(rho) against the grid
+        riemann-muscl:121:density=energy --grid-cache /tmp/grid801.npz    # whole-box L1 against the grid
 
 The quarter box [0, 0.3]^2 of scenes/implosion.py (rho = 0.125, p = 0.14 where x + y < 0.15, rho = p = 1 elsewhere,
 gamma = 1.4, reflecting walls) on a grid of cells x cells by tisph.analysis.euler_grid (MUSCL-Hancock, HLLC).
@@ -22,7 +22,7 @@ import argparse
 import numpy as np
 
 from step_cost import _sets  # benchmarks/step_cost.py (this folder)
-from tisph.analysis.euler_grid import box_l1, initial_cells, run
+from tisph.analysis.euler_grid import box_errors, initial_cells, run
 from tisph.scene import SCENES_DIR, load_scene
 
 SCENE = SCENES_DIR / "implosion.py"
@@ -36,6 +36,22 @@ def implosion_grid(cells, t):
     lo, hi = cfg.box_lo[0], cfg.box_hi[0]
     rho0, p0 = initial_cells(sc.initial_state(cfg), lo, hi)
     return run(rho0, p0, hi - lo, t, cfg.gamma)
+
+
+def cached_grid(cells, t, cache=None):
+    """implosion_grid(cells, t), read from the .npz file `cache` if it holds this grid (cells, t), else computed
+    and, with `cache` given, written there (the 801^2 grid takes about 9 minutes)."""
+    if cache:
+        try:
+            with np.load(cache) as d:
+                if int(d["cells"]) == cells and float(d["t"]) == t:
+                    return d["xc"], d["W"], int(d["steps"])
+        except FileNotFoundError:
+            pass
+    xc, W, steps = implosion_grid(cells, t)
+    if cache:
+        np.savez(cache, xc=xc, W=W, steps=steps, cells=cells, t=t)
+    return xc, W, steps
 
 
 def grid_wall_jet(cells, t, columns=6):
@@ -78,18 +94,22 @@ def main(argv=None):
     p.add_argument("--cells", type=int, nargs="+", default=[400])
     p.add_argument("--t", type=float, default=0.04)
     p.add_argument("--sph", nargs="*", default=[], help="method:n, e.g. riemann-muscl:121")
-    p.add_argument("--box", action="store_true", help="instead: whole-box L1(rho) of each --sph run (the scene's "
+    p.add_argument("--box", action="store_true", help="instead: whole-box L1 of rho, p and |v| of each --sph run (the scene's "
                    "exact sums; method:n or method:n:key=value,...) against the finest grid, at --t")
+    p.add_argument("--grid-cache", default=None, help="(--box) an .npz file that keeps the grid solution between runs "
+                   "(read if it holds the same cells and t, else written)")
     a = p.parse_args(argv)
     if a.box:
-        xc, W, steps = implosion_grid(max(a.cells), a.t)
+        xc, W, steps = cached_grid(max(a.cells), a.t, a.grid_cache)
         print(f"grid {len(xc)}^2 to t = {a.t}, {steps} steps")
         for spec in a.sph:
             method, n, kv = (spec.split(":", 2) + [""])[:3]
             sim, st = sph_state(method, int(n), a.t, _sets(kv))
-            l1 = box_l1(xc, W[0], st)
-            print(f"{spec}: L1(rho) {l1[0]:.5f} (volume-weighted {l1[1]:.5f}; within 0.02 of the walls x = 0, y = 0 "
-                  f"{l1[2]:.5f}, elsewhere {l1[3]:.5f}), {sim.steps} steps")
+            err = box_errors(xc, W, st)
+            for name, label in (("rho", "L1(rho)"), ("p", "L1(p)  "), ("v", "L1(|v|)")):
+                e = err[name]
+                print(f"{spec}: {label} {e[0]:.5f} (volume-weighted {e[1]:.5f}; within 0.02 of the walls x = 0, "
+                      f"y = 0 {e[2]:.5f}, elsewhere {e[3]:.5f})" + (f", {sim.steps} steps" if name == "rho" else ""))
         return
     for cells in a.cells:
         n, steps, rows = grid_wall_jet(cells, a.t)

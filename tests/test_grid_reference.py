@@ -6,7 +6,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from tisph.analysis.euler_grid import box_l1, initial_cells, run, sample
+from tisph.analysis.euler_grid import box_errors, box_l1, initial_cells, run, sample
 from tisph.scene import SCENES_DIR, load_scene
 
 SCENE = load_scene(SCENES_DIR / "implosion.py")
@@ -49,6 +49,25 @@ def test_sample_is_exact_for_linear_fields():
     pts = np.random.default_rng(1).uniform(xc[0], xc[-1], (200, 2))
     assert np.allclose(sample(xc, q, pts), 2.0 * pts[:, 0] - 3.0 * pts[:, 1] + 1.0, rtol=0, atol=1e-14)
     assert np.allclose(sample(xc, q, np.array([[0.0, 0.0], [0.3, 0.3]])), [q[0, 0], q[-1, -1]], rtol=0, atol=1e-12)
+
+
+def test_box_errors_measure_each_field_against_the_grid():
+    # Given any grid state (rho, u, v, p) and particles on its cell centres that carry it with rho off by 0.01 and
+    # the velocity off by (0.003, 0.004), p unchanged,
+    rng = np.random.default_rng(2)
+    xc = (np.arange(12) + 0.5) * 0.025
+    W = rng.uniform(0.5, 2.0, (4, 12, 12))
+    X, Y = np.meshgrid(xc, xc, indexing="ij")
+    st = {"x": np.stack([X.ravel(), Y.ravel()], 1), "rho": W[0].ravel() + 0.01, "p": W[3].ravel().copy(),
+          "v": np.stack([W[1].ravel() + 0.003, W[2].ravel() + 0.004], 1), "m": np.full(144, 1e-3)}
+    err = box_errors(xc, W, st)
+    # Then every mean of L1(rho) is 0.01, of L1(p) 0 and of L1(|v|) the length of the offset, 0.005, to the
+    # round-off of the bilinear weights at the centres (sample's clip keeps the last index 1e-12 of a cell inside,
+    # which weighs a neighbour by up to 1e-12 in the outermost row: 1e-12 bounds it for differences below 1.5),
+    # and box_l1 is the rho entry
+    for name, want in (("rho", 0.01), ("p", 0.0), ("v", 0.005)):
+        assert np.allclose(err[name], want, rtol=0, atol=1e-12), (name, err[name])
+    assert box_l1(xc, W[0], st) == err["rho"]
 
 
 def test_grid_conserves_mass_and_keeps_the_mirror_symmetry(grid200):
