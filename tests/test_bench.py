@@ -11,10 +11,10 @@ from tisph.analysis.metrics import pareto_front
 from tisph.output.tables import markdown_table, write_csv
 from tisph.scene import SCENES_DIR, load_scene
 from tisph.studies import bench
-from tisph.studies.bench_report import time_at_error, write_all
+from tisph.studies.bench_report import against_classic, time_at_error, write_all
 
-FILES = ("results.json", "points.csv", "scaling.csv", "summary.md", "accuracy_vs_time.png", "convergence.png",
-         "step_scaling.png", "pass_throughput.png")
+FILES = ("results.json", "points.csv", "scaling.csv", "summary.md", "accuracy_vs_time.png", "accuracy_vs_time_p.png",
+         "convergence.png", "step_scaling.png", "pass_throughput.png")
 
 
 def test_pareto_front_of_hand_made_points():
@@ -30,6 +30,23 @@ def test_pareto_front_of_hand_made_points():
     assert time_at_error(pts, 3) == pytest.approx(2.0)
     assert time_at_error(pts, math.sqrt(3 * 1)) == pytest.approx(math.sqrt(2 * 4))
     assert time_at_error(pts, 0.5) is None
+
+
+def test_against_classic_per_quantity_on_hand_made_fronts():
+    # Given classic at three sizes (time 1, 2, 4 s; every L1 0.4, 0.2, 0.1) and a method that takes twice the time
+    # at each size with classic's L1(rho), half its L1(p) and a quarter of its L1(v),
+    def row(method, k, t, rho, p, v):
+        return dict(kind="point", problem="sod", method=method, backend="cpu", fp="f64", n_param=k, n=k,
+                    solve_s=t, L1_rho=rho, L1_p=p, L1_v=v)
+    err = (0.4, 0.2, 0.1)
+    rows = [row("classic", k, 2.0 ** k, e, e, e) for k, e in enumerate(err)]
+    rows += [row("m", k, 2.0 ** (k + 1), e, 0.5 * e, 0.25 * e) for k, e in enumerate(err)]
+    r = against_classic(rows)[("sod", "m")]
+    # Then the L1 ratios at equal N are 1, 0.5 and 0.25, and the time ratios at equal error, read off the two
+    # fronts (log-log) at the middle of their common error range: rho 2 (the same error at twice the time), p 1
+    # (each of its points lies on classic's front), v 0.5 (it reaches classic's errors one size earlier)
+    assert r["rho"] == pytest.approx((1.0, 2.0)) and r["p"] == pytest.approx((0.5, 1.0))
+    assert r["v"] == pytest.approx((0.25, 0.5))
 
 
 def test_tube_errors_of_a_synthetic_profile():

@@ -47,8 +47,8 @@ def _save_log(fig, path, note="", **axes_set):
     fig.savefig(path)
 
 
-def accuracy_vs_time(panels, path, note=""):
-    """L1(rho) against solve wall time, log-log, one panel per problem, one colour per method, marker =
+def accuracy_vs_time(panels, path, note="", ylabel="L1(ρ)"):
+    """An L1 error (ylabel) against solve wall time, log-log, one panel per problem, one colour per method, marker =
     backend/precision, the method's Pareto front as a line. panels: [(title, {method: (points, front)})],
     points {(backend, fp): (times, errors)}, front [(time, error), ...]."""
     fig, axes = _panels(max(len(panels), 1))
@@ -62,7 +62,7 @@ def accuracy_vs_time(panels, path, note=""):
                                linewidths=0.8)
             ax.plot(*zip(*front), "-", color=colour, lw=1.2, label=method)
         ax.set_title(title)
-    _save_log(fig, path, note, xlabel="solve wall time [s]", ylabel="L1(ρ)")
+    _save_log(fig, path, note, xlabel="solve wall time [s]", ylabel=ylabel)
 
 
 def convergence(panels, path):

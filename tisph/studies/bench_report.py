@@ -58,15 +58,24 @@ def _panels(rows, per_method):
     return out
 
 
-def chart_accuracy_vs_time(rows, path):
-    """L1(rho) against solve wall time per problem and method (PySPH's schemes too), marker = backend/precision,
-    the Pareto front of each method over all its points."""
+FIELDS = {"rho": "ρ", "p": "p", "v": "v"}  # the L1 errors every point records (L1_rho, L1_p, L1_v)
+
+
+def chart_accuracy_vs_time(rows, path, field="rho"):
+    """L1 of `field` (rho, p or v) against solve wall time per problem and method (PySPH's schemes too), marker =
+    backend/precision, the Pareto front of each method over all its points."""
+    key = f"L1_{field}"
+
     def points(prob, method, rs):
-        by = {key: ([r["solve_s"] for r in rs if (r["backend"], r["fp"]) == key],
-                    [r["L1_rho"] for r in rs if (r["backend"], r["fp"]) == key]) for key in charts.MARKERS}
-        return {k: v for k, v in by.items() if v[0]}, pareto_front((r["solve_s"], r["L1_rho"]) for r in rs)
+        rs = [r for r in rs if key in r]
+        if not rs:
+            return None
+        by = {bf: ([r["solve_s"] for r in rs if (r["backend"], r["fp"]) == bf],
+                   [r[key] for r in rs if (r["backend"], r["fp"]) == bf]) for bf in charts.MARKERS}
+        return {k: v for k, v in by.items() if v[0]}, pareto_front((r["solve_s"], r[key]) for r in rs)
     charts.accuracy_vs_time(_panels(rows, points), path, "markers: o cpu f64, □ cpu f32, △ vulkan f64, "
-                            "▽ vulkan f32 (PySPH: cpu, 1 thread); lines: Pareto front of each method")
+                            "▽ vulkan f32 (PySPH: cpu, 1 thread); lines: Pareto front of each method",
+                            ylabel=f"L1({FIELDS[field]})")
 
 
 def chart_convergence(rows, path, orders):
@@ -137,9 +146,9 @@ def time_at_error(points, err):
     return float(np.exp(np.interp(math.log(err), e[::-1], t[::-1])))
 
 
-def _equal_error(a, b):
-    """Time ratio a/b at the geometric middle of the overlap of the two fronts' error ranges."""
-    pa, pb = ([(r["solve_s"], r["L1_rho"]) for r in x.values()] for x in (a, b))
+def _equal_error(a, b, key="L1_rho"):
+    """Time ratio a/b at the geometric middle of the overlap of the two fronts' error ranges (in L1 `key`)."""
+    pa, pb = ([(r["solve_s"], r[key]) for r in x.values() if key in r] for x in (a, b))
     fa, fb = pareto_front(pa), pareto_front(pb)
     if not fa or not fb:
         return None
@@ -163,6 +172,32 @@ def ratios(rows):
             a = _ref(rows, problem=prob, method=ours)
             if a and b:
                 out["peer"][(prob, ours, scheme)] = dict(equal_n=_equal_n(a, b), equal_error=_equal_error(a, b))
+    return out
+
+
+def against_classic(rows):
+    """{(problem, method): {field: (L1 ratio at equal N (median over N), time ratio at equal L1)}} of every method
+    against classic, per field rho, p, v (cpu f64): where a method's Pareto front lies below classic's for each
+    quantity, the time ratio at equal error is below 1."""
+    out = {}
+    for prob in TITLES:
+        base = _ref(rows, problem=prob, method="classic")
+        if not base:
+            continue
+        for method in sorted({r["method"] for r in _ok(rows, problem=prob, kind="point")} - {"classic"}):
+            a = _ref(rows, problem=prob, method=method)
+            common = sorted(set(a) & set(base))
+            if not common:
+                continue
+            row = {}
+            for field in FIELDS:
+                key = f"L1_{field}"
+                if not all(key in a[n] and key in base[n] for n in common):
+                    continue
+                ee = _equal_error(a, base, key)
+                row[field] = (float(np.median([a[n][key] / base[n][key] for n in common])),
+                              ee["time"] if ee and ee.get("err") else None)
+            out[(prob, method)] = row
     return out
 
 
@@ -233,6 +268,14 @@ def summary(rows, orders, slopes, rat):
                   [[prob, f"{r['time']:.2f}", f"{r['l1']:.2f}", ", ".join(
                       f"{n}: {t:.2f}; {e:.2f}" for n, t, e in zip(r["n"], r["time_all"], r["l1_all"]))]
                    for prob, r in rat["methods"].items()])
+    out += ["", "## Each method against classic, per quantity (cpu f64)", "",
+            "L1 ratio at equal N (median over N) and solve-time ratio at equal L1 (read off the two Pareto fronts at "
+            "the geometric middle of their common error range): a time ratio below 1 puts the method's front below "
+            "classic's for that quantity.", ""]
+    out += markdown_table(["problem", "method", *(f"{h} {FIELDS[f]}" for f in FIELDS for h in ("L1 ratio", "time ratio"))],
+                          [[prob, method, *(x for f in FIELDS for x in
+                                           ((_f(r[f][0], ".2f"), _f(r[f][1], ".2f")) if f in r else ("-", "-")))]
+                           for (prob, method), r in against_classic(rows).items()])
     out += ["", "## tisph / PySPH (tisph cpu f64, 2 threads; PySPH 1 thread)", ""]
     peer = []
     for (prob, ours, scheme), r in rat["peer"].items():
@@ -278,6 +321,7 @@ def write_all(out, rows):
     write_csv(out / "scaling.csv", [_flat(r) for r in scal])
     orders, slopes, rat = convergence_orders(rows), scaling_slopes(scal), ratios(rows)
     chart_accuracy_vs_time(rows, out / "accuracy_vs_time.png")
+    chart_accuracy_vs_time(rows, out / "accuracy_vs_time_p.png", field="p")
     chart_convergence(rows, out / "convergence.png", orders)
     chart_step_scaling(scal, out / "step_scaling.png", slopes)
     chart_pass_throughput(scal, out / "pass_throughput.png")
