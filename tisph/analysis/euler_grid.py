@@ -149,21 +149,26 @@ def sample(xc, q, x):
             + w[:, 0] * ((1 - w[:, 1]) * q[i1[:, 0], i[:, 1]] + w[:, 1] * q[i1[:, 0], i1[:, 1]]))
 
 
+def _zone_means(e, st, wall_band):
+    """(particle mean, volume-weighted mean, mean within wall_band of the walls x = 0 and y = 0, mean elsewhere)
+    of the per-particle errors e."""
+    x = st["x"]
+    vol = st["m"] / st["rho"]
+    wall = (x[:, 0] < wall_band) | (x[:, 1] < wall_band)
+    return float(e.mean()), float(np.sum(e * vol) / vol.sum()), float(e[wall].mean()), float(e[~wall].mean())
+
+
 def box_l1(xc, rho_grid, st, wall_band=0.02):
     """L1(rho) of the particles against the grid over the whole quarter box: (particle mean, volume-weighted
     mean, mean within wall_band of the walls x = 0 and y = 0, mean elsewhere)."""
-    return box_errors(xc, np.stack([rho_grid] * 4), st, wall_band)["rho"]
+    return _zone_means(np.abs(st["rho"] - sample(xc, rho_grid, st["x"])), st, wall_band)
 
 
 def box_errors(xc, W, st, wall_band=0.02):
     """The particles' L1 errors against the grid's (rho, u, v, p) W over the whole quarter box, for rho, p and the
-    velocity (|v - v_grid|, the Euclidean norm of the difference): {name: (particle mean, volume-weighted mean,
-    mean within wall_band of the walls x = 0 and y = 0, mean elsewhere)}."""
+    velocity (|v - v_grid|, the Euclidean norm of the difference): {name: box_l1's four means}."""
     x = st["x"]
-    vol = st["m"] / st["rho"]
-    wall = (x[:, 0] < wall_band) | (x[:, 1] < wall_band)
     errs = {"rho": np.abs(st["rho"] - sample(xc, W[0], x)),
             "p": np.abs(st["p"] - sample(xc, W[3], x)),
             "v": np.hypot(st["v"][:, 0] - sample(xc, W[1], x), st["v"][:, 1] - sample(xc, W[2], x))}
-    return {k: (float(e.mean()), float(np.sum(e * vol) / vol.sum()), float(e[wall].mean()), float(e[~wall].mean()))
-            for k, e in errs.items()}
+    return {k: _zone_means(e, st, wall_band) for k, e in errs.items()}
