@@ -3,6 +3,7 @@
     python benchmarks/implosion_grid_reference.py --cells 400 --t 0.04 --sph riemann:121 riemann-muscl:121
     python benchmarks/implosion_grid_reference.py --box --cells 800 --t 0.05 --sph classic:121 riemann-muscl:121 \
         riemann-muscl:121:density=energy --grid-cache /tmp/grid801.npz    # whole-box L1 against the grid
+    python benchmarks/implosion_grid_reference.py --jet --cells 200 --t 2.5    # the low gas at t = 2.5 (7 min)
 
 The quarter box [0, 0.3]^2 of scenes/implosion.py (rho = 0.125, p = 0.14 where x + y < 0.15, rho = p = 1 elsewhere,
 gamma = 1.4, reflecting walls) on a grid of cells x cells by tisph.analysis.euler_grid (MUSCL-Hancock, HLLC).
@@ -22,7 +23,7 @@ import argparse
 import numpy as np
 
 from step_cost import _sets  # benchmarks/step_cost.py (this folder)
-from tisph.analysis.euler_grid import box_errors, initial_cells, run
+from tisph.analysis.euler_grid import box_errors, initial_cells, low_gas_extent, run
 from tisph.scene import SCENES_DIR, load_scene
 
 SCENE = SCENES_DIR / "implosion.py"
@@ -98,7 +99,16 @@ def main(argv=None):
                    "exact sums; method:n or method:n:key=value,...) against the finest grid, at --t")
     p.add_argument("--grid-cache", default=None, help="(--box) an .npz file that keeps the grid solution between runs "
                    "(read if it holds the same cells and t, else written)")
+    p.add_argument("--jet", action="store_true", help="instead: how far the low gas (rho < 0.5) reaches along the "
+                   "diagonal and along the wall at --t (t = 2.5: Liska & Wendroff's jet), for each of --cells")
     a = p.parse_args(argv)
+    if a.jet:
+        for cells in a.cells:
+            xc, W, steps = cached_grid(cells, a.t, a.grid_cache if len(a.cells) == 1 else None)
+            d, w, lo = low_gas_extent(xc, W[0])
+            print(f"grid {len(xc)}^2 to t = {a.t}, {steps} steps: rho < 0.5 reaches s = {d:.4f} along the diagonal, "
+                  f"x = {w:.4f} along the wall (ratio {d / w:.2f}); lowest rho {lo:.3f}")
+        return
     if a.box:
         xc, W, steps = cached_grid(max(a.cells), a.t, a.grid_cache)
         print(f"grid {len(xc)}^2 to t = {a.t}, {steps} steps")

@@ -6,7 +6,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from tisph.analysis.euler_grid import box_errors, box_l1, initial_cells, run, sample
+from tisph.analysis.euler_grid import box_errors, box_l1, initial_cells, low_gas_extent, run, sample
 from tisph.scene import SCENES_DIR, load_scene
 
 SCENE = load_scene(SCENES_DIR / "implosion.py")
@@ -68,6 +68,22 @@ def test_box_errors_measure_each_field_against_the_grid():
     for name, want in (("rho", 0.01), ("p", 0.0), ("v", 0.005)):
         assert np.allclose(err[name], want, rtol=0, atol=1e-12), (name, err[name])
     assert box_l1(xc, W[0], st) == err["rho"]
+
+
+def test_low_gas_extent_tells_a_quarter_disc_from_a_diagonal_finger():
+    # Given gas of rho = 0.4 in a quarter disc of radius 0.06 about the corner, rho = 1 elsewhere (100^2 cells of
+    # 0.003), and the same with a finger of low gas along the diagonal out to s = 0.15 (width 0.01),
+    xc = (np.arange(100) + 0.5) * 0.003
+    X, Y = np.meshgrid(xc, xc, indexing="ij")
+    disc = np.where(np.hypot(X, Y) < 0.06, 0.4, 1.0)
+    s, off = (X + Y) / np.sqrt(2.0), np.abs(X - Y) / np.sqrt(2.0)
+    finger = np.where((s < 0.15) & (off < 0.005), 0.4, disc)
+    # Then the disc reaches about 0.06 both ways (the first cell beyond it: within one diagonal cell spacing,
+    # sqrt 2 x 0.003, of the radius), a ratio within 0.1 of 1, and the finger only along the diagonal, to 0.15
+    d, w, lo = low_gas_extent(xc, disc)
+    assert 0.06 <= d <= 0.06 + np.sqrt(2.0) * 0.003 and 0.06 <= w <= 0.063 and abs(d / w - 1.0) < 0.1 and lo == 0.4
+    d, w, _ = low_gas_extent(xc, finger)
+    assert 0.15 <= d <= 0.15 + np.sqrt(2.0) * 0.003 and 0.06 <= w <= 0.063
 
 
 def test_grid_conserves_mass_and_keeps_the_mirror_symmetry(grid200):
