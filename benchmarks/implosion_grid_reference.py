@@ -99,14 +99,14 @@ def main(argv=None):
                    "exact sums; method:n or method:n:key=value,...) against the finest grid, at --t")
     p.add_argument("--grid-cache", default=None, help="(--box) an .npz file that keeps the grid solution between runs "
                    "(read if it holds the same cells and t, else written)")
-    p.add_argument("--jet", action="store_true", help="instead: how far the low gas (rho < 0.5) reaches along the "
+    p.add_argument("--jet", action="store_true", help="instead: how far the low gas (rho < 0.6) reaches along the "
                    "diagonal and along the wall at --t (t = 2.5: Liska & Wendroff's jet), for each of --cells")
     a = p.parse_args(argv)
     if a.jet:
         for cells in a.cells:
             xc, W, steps = cached_grid(cells, a.t, a.grid_cache if len(a.cells) == 1 else None)
             d, w, lo = low_gas_extent(xc, W[0])
-            print(f"grid {len(xc)}^2 to t = {a.t}, {steps} steps: rho < 0.5 reaches s = {d:.4f} along the diagonal, "
+            print(f"grid {len(xc)}^2 to t = {a.t}, {steps} steps: rho < 0.6 reaches s = {d:.4f} along the diagonal, "
                   f"x = {w:.4f} along the wall (ratio {d / w:.2f}); lowest rho {lo:.3f}")
         return
     if a.box:

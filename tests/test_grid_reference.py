@@ -78,12 +78,14 @@ def test_low_gas_extent_tells_a_quarter_disc_from_a_diagonal_finger():
     disc = np.where(np.hypot(X, Y) < 0.06, 0.4, 1.0)
     s, off = (X + Y) / np.sqrt(2.0), np.abs(X - Y) / np.sqrt(2.0)
     finger = np.where((s < 0.15) & (off < 0.005), 0.4, disc)
-    # Then the disc reaches about 0.06 both ways (the first cell beyond it: within one diagonal cell spacing,
-    # sqrt 2 x 0.003, of the radius), a ratio within 0.1 of 1, and the finger only along the diagonal, to 0.15
+    # Then the disc reaches about 0.06 both ways (its farthest cell: within one diagonal cell spacing, sqrt 2 x
+    # 0.003, of the radius), a ratio within 0.1 of 1, and the finger only along the diagonal, to 0.15
     d, w, lo = low_gas_extent(xc, disc)
-    assert 0.06 <= d <= 0.06 + np.sqrt(2.0) * 0.003 and 0.06 <= w <= 0.063 and abs(d / w - 1.0) < 0.1 and lo == 0.4
+    assert 0.06 - np.sqrt(2.0) * 0.003 <= d < 0.06 and 0.057 <= w < 0.06 and abs(d / w - 1.0) < 0.1 and lo == 0.4
     d, w, _ = low_gas_extent(xc, finger)
-    assert 0.15 <= d <= 0.15 + np.sqrt(2.0) * 0.003 and 0.06 <= w <= 0.063
+    assert 0.15 - np.sqrt(2.0) * 0.003 <= d < 0.15 and 0.057 <= w < 0.06
+    # and a field with no low gas reaches nowhere
+    assert low_gas_extent(xc, np.ones((100, 100)))[:2] == (0.0, 0.0)
 
 
 def test_grid_conserves_mass_and_keeps_the_mirror_symmetry(grid200):

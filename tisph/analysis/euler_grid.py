@@ -174,14 +174,17 @@ def box_errors(xc, W, st, wall_band=0.02):
     return {k: _zone_means(e, st, wall_band) for k, e in errs.items()}
 
 
-def low_gas_extent(xc, rho, level=0.5):
+def low_gas_extent(xc, rho, level=0.6):
     """How far gas below `level` reaches from the corner (0, 0) of a cell field rho (cells x cells, centres xc on both
-    axes): (along the diagonal, the distance s = sqrt(2) x of the first diagonal cell with rho >= level; along the
-    wall x = 0, the centre y of the first cell of the first column with rho >= level; the lowest rho). In the
-    implosion at t = 2.5 Liska & Wendroff's (2003, SIAM J. Sci. Comput. 25, 995, §4.7) jet is a finger of low gas
-    along the diagonal, so a diagonal extent well beyond the wall's marks it; a quarter disc gives a ratio near 1.
-    A field that stays below level along a line gives that line's last centre."""
-    diag, wall = np.diag(rho), rho[0, :]
+    axes): (along the diagonal, the distance s = sqrt(2) x of the farthest diagonal cell with rho < level; along
+    the wall x = 0, the centre y of the farthest cell of the first column with rho < level; the lowest rho; 0 for
+    a line with no such cell). In the implosion at t = 2.5 (low gas rho ~ 0.4 in a corner of rho ~ 0.8) Liska &
+    Wendroff's (2003, SIAM J. Sci. Comput. 25, 995, §4.7) jet is a finger of low gas along the diagonal whose
+    head runs ahead of the rest, so a diagonal extent well beyond the wall's marks it; a quarter disc gives a
+    ratio near 1."""
     s = np.sqrt(2.0) * xc
-    return (float(s[np.argmax(diag >= level)]) if (diag >= level).any() else float(s[-1]),
-            float(xc[np.argmax(wall >= level)]) if (wall >= level).any() else float(xc[-1]), float(rho.min()))
+
+    def farthest(line, at):
+        below = np.nonzero(line < level)[0]
+        return float(at[below[-1]]) if len(below) else 0.0
+    return farthest(np.diag(rho), s), farthest(rho[0, :], xc), float(rho.min())
