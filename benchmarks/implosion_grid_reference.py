@@ -81,7 +81,7 @@ def sph_wall_jet(method, n, t, layers=4):
     """(steps, [(x, lowest v_y, its y)] for the first `layers` lattice columns of particles, SPH at time t)."""
     sim, st = sph_state(method, n, t, [("sums", "float")])
     x, v = st["x"], st["v"]
-    dx = 0.3 / round(np.sqrt(len(x)))  # the scene's lattice (it makes n odd)
+    dx = (sim.cfg.box_hi[0] - sim.cfg.box_lo[0]) / round(np.sqrt(len(x)))  # the scene's lattice (it makes n odd)
     rows = []
     for layer in range(layers):
         sel = np.abs(x[:, 0] - (layer + 0.5) * dx) < 0.5 * dx
@@ -97,8 +97,8 @@ def main(argv=None):
     p.add_argument("--sph", nargs="*", default=[], help="method:n, e.g. riemann-muscl:121")
     p.add_argument("--box", action="store_true", help="instead: whole-box L1 of rho, p and |v| of each --sph run (the scene's "
                    "exact sums; method:n or method:n:key=value,...) against the finest grid, at --t")
-    p.add_argument("--grid-cache", default=None, help="(--box) an .npz file that keeps the grid solution between runs "
-                   "(read if it holds the same cells and t, else written)")
+    p.add_argument("--grid-cache", default=None, help="(--box, or --jet with one --cells) an .npz file that keeps the "
+                   "grid solution between runs (read if it holds the same cells and t, else written)")
     p.add_argument("--jet", action="store_true", help="instead: how far the low gas (rho < 0.6) reaches along the "
                    "diagonal and along the wall at --t (t = 2.5: Liska & Wendroff's jet), for each of --cells")
     a = p.parse_args(argv)

@@ -124,13 +124,14 @@ def _ref(rows, **match):
     return {r["n_param"]: r for r in _ok(rows, backend="cpu", fp="f64", **match)}
 
 
-def _equal_n(a, b):
-    """Median over common sizes of a/b for solve time and L1(rho), with the sizes."""
-    common = sorted(set(a) & set(b))
+def _equal_n(a, b, key="L1_rho"):
+    """Median over common sizes (those where both record L1 `key`) of a/b for solve time and that L1, with the
+    sizes."""
+    common = sorted(n for n in set(a) & set(b) if key in a[n] and key in b[n])
     if not common:
         return None
     t = [a[n]["solve_s"] / b[n]["solve_s"] for n in common]
-    e = [a[n]["L1_rho"] / b[n]["L1_rho"] for n in common]
+    e = [a[n][key] / b[n][key] for n in common]
     return dict(n=[a[n]["n"] for n in common], time=float(np.median(t)), l1=float(np.median(e)), time_all=t, l1_all=e)
 
 
@@ -186,18 +187,14 @@ def against_classic(rows):
             continue
         for method in sorted({r["method"] for r in _ok(rows, problem=prob, kind="point")} - {"classic"}):
             a = _ref(rows, problem=prob, method=method)
-            common = sorted(set(a) & set(base))
-            if not common:
-                continue
             row = {}
             for field in FIELDS:
-                key = f"L1_{field}"
-                if not all(key in a[n] and key in base[n] for n in common):
-                    continue
-                ee = _equal_error(a, base, key)
-                row[field] = (float(np.median([a[n][key] / base[n][key] for n in common])),
-                              ee["time"] if ee and ee.get("err") else None)
-            out[(prob, method)] = row
+                en = _equal_n(a, base, f"L1_{field}")
+                if en:
+                    ee = _equal_error(a, base, f"L1_{field}")
+                    row[field] = (en["l1"], ee["time"] if ee and ee.get("err") else None)
+            if row:
+                out[(prob, method)] = row
     return out
 
 
