@@ -4,11 +4,17 @@ riemann-muscl section, "Where the excess sits").
     python benchmarks/error_regions.py tube2d 180 classic riemann-muscl    # the bench's planar 2D tube
     python benchmarks/error_regions.py mg83 225 classic riemann-muscl      # the 1D MG83 tube
     python benchmarks/error_regions.py implosion 101 classic riemann-muscl # the implosion diagonal, t = 0.05
+    python benchmarks/error_regions.py implosion 121 --floor classic       # and the representation floor
 
 For each method: the windowed L1(rho) of tisph.studies.bench (the problem's own evaluator) and, for the particles
 in the same window, sum |rho - rho_exact| / (particles in the window) over the regions between the exact wave
 positions (the regions' shares add up to L1) and over +-0.02 around each wave. Positions along the tube (x; s,
 the distance along the implosion's diagonal, mirrored so that the waves keep their 1D names).
+
+--floor (implosion only): first the same split for the scene's lattice moved by the exact planar flow map to
+t = 0.05 and summed there (tisph/analysis/exact_motion.py): `floor-mass` is eq. (1), `floor-energy` the
+energy-weighted density, what each estimate gives for particles that are exactly where the flow carries them
+(docs/second_order.md S17).
 """
 import json
 import sys
@@ -33,9 +39,7 @@ def profile(problem, n, method):
     l1 = errors(st)["L1_rho"]
     if problem == "implosion":
         sc = load_scene(SCENES_DIR / "implosion.py")
-        dx = 0.3 / (n + (n + 1) % 2)
-        on = np.abs(st["x"][:, 0] - st["x"][:, 1]) < 0.5 * dx
-        s = st["x"][on].sum(axis=1) / np.sqrt(2.0)
+        on, s = sc.hook("on_diagonal", "error_regions")(cfg, st["x"])
         exact = sc.hook("exact_diagonal", "error_regions")(cfg, s, t)[0]
         low = sc.hook("low_region", "error_regions")(cfg, np.asarray(init.x, float))  # as the bench reads them
         hi, lo = ((float(init.rho[k]), 0.0, float(init.p[k])) for k in (np.flatnonzero(~low)[0],
@@ -48,6 +52,35 @@ def profile(problem, n, method):
     x = st["x"][:, 0]
     waves = {k: v for k, v in ex.wave_positions(t).items() if k in WAVES}
     return x, st["rho"], ex.sample(x, t)[0], waves, sc.hook("L1_WINDOW", "error_regions"), l1
+
+
+def floor_profiles(n):
+    """{"floor-mass": ..., "floor-energy": ...}: (s, rho, rho_exact, waves, window, L1) as `profile` gives, for
+    the implosion's lattice moved by the exact planar flow to the bench's t_end (before the shock reaches the
+    corner), its diagonal particles' density sums there."""
+    from tisph.analysis import exact_motion
+    from tisph.analysis.exact_riemann import ExactRiemann
+    from tisph.scene import SCENES_DIR, load_scene
+    from tisph.studies import bench
+    cfg, init, _, _ = bench.PROBLEMS["implosion"][0](n)
+    sc = load_scene(SCENES_DIR / "implosion.py")
+    t = cfg.t_end
+    X, h = np.asarray(init.x, float), float(init.h[0])
+    exact = lambda s: sc.hook("exact_diagonal", "error_regions")(cfg, s, t)  # noqa: E731
+    s0 = 0.15 / np.sqrt(2.0)
+    hi = np.sqrt(2.0) * (cfg.box_hi[0] - cfg.box_lo[0])  # the far corner: the high gas at rest there
+    low = sc.hook("low_region", "error_regions")(cfg, X)
+    hi_st, lo_st = ((float(init.rho[k]), 0.0, float(init.p[k])) for k in (np.flatnonzero(~low)[0],
+                                                                         np.flatnonzero(low)[0]))
+    on = np.flatnonzero(sc.hook("on_diagonal", "error_regions")(cfg, X)[0])
+    s, rho_e, rho_m, rho_u = exact_motion.riemann_floors(X, np.asarray(init.m, float), h, np.ones(2) / np.sqrt(2.0),
+                                                         s0, lo_st[0], hi_st[0], exact, on, cfg.gamma, hi)
+    ex = ExactRiemann(hi_st, lo_st, cfg.gamma, x0=-s0)
+    waves = {k: -v for k, v in ex.wave_positions(t).items() if k in WAVES}
+    window = (0.05, 0.25)
+    win = (s > window[0]) & (s < window[1])
+    return {name: (s, rho, rho_e, waves, window, float(np.abs(rho - rho_e)[win].mean()))
+            for name, rho in (("floor-mass", rho_m), ("floor-energy", rho_u))}
 
 
 def regions(x, rho, exact, waves, window):
@@ -63,9 +96,15 @@ def regions(x, rho, exact, waves, window):
 
 def main(argv):
     problem, n, methods = argv[0], int(argv[1]), argv[2:]
-    backend.init("cpu", "f64", fast_math=problem != "implosion")  # the implosion's exact sums run IEEE
-    for method in methods:
-        x, rho, exact, waves, window, l1 = profile(problem, n, method)
+    floor = "--floor" in methods
+    methods = [m for m in methods if m != "--floor"]
+    if floor and problem != "implosion":
+        raise SystemExit("--floor: only for the implosion (a planar flow with an exact solution)")
+    rows = floor_profiles(n) if floor else {}
+    if methods:
+        backend.init("cpu", "f64", fast_math=problem != "implosion")  # the implosion's exact sums run IEEE
+    for method in list(rows) + methods:
+        x, rho, exact, waves, window, l1 = rows[method] if method in rows else profile(problem, n, method)
         between, near = regions(x, rho, exact, waves, window)
         print(json.dumps(dict(problem=problem, n=n, method=method, L1_rho=round(l1, 7),
                               waves={k: round(v, 4) for k, v in waves.items()},

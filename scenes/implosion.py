@@ -129,6 +129,23 @@ def symmetry_error(state):
     return max(sym(state["x"], state["p"], partner=partner), sym(state["x"], state["rho"], partner=partner))
 
 
+def on_diagonal(cfg, x):
+    """(mask, s): the particles of the lattice diagonal x = y, |x - y| < dx/2, and their distance s from the
+    corner (quarter box) or from the centre (full box) along it. They stay on it bit for bit by the mirror
+    symmetry. The rows beside it start at |x - y| = dx exactly, so a band |x - y| < dx would take them in or
+    leave them out by round-off and by the flow (84-128 particles in 0.05 < s < 0.25 at n = 121 depending on
+    the method, against the diagonal's 48; docs/second_order.md S15)."""
+    lo, hi, n_side = geometry(cfg)
+    x = np.asarray(x, float)
+    dx = (hi[0] - lo[0]) / n_side
+    on = np.abs(x[:, 0] - x[:, 1]) < 0.5 * dx
+    if cfg.options["geometry"] == "quarter":
+        s = x[on].sum(axis=1) / np.sqrt(2.0)
+    else:
+        s = np.abs(x[on].sum(axis=1) - 0.6) / np.sqrt(2.0)
+    return on, s
+
+
 def exact_diagonal(cfg, s, t):
     """Before the shock reaches the corner, the flow along the diagonal is the planar Riemann problem of
     the initial jump. s = distance from the corner (quarter box) or from the centre (full box) along the

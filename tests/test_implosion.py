@@ -181,12 +181,9 @@ def test_early_time_diagonal_is_the_planar_riemann_problem(early):
     dx = 0.3 / 121
     # Given the particles on the diagonal at t = 0.05, before the shock reaches the corner (it is at s = 0.013
     # of 0 < s < 0.42) and before the waves from the diaphragm's wall junctions arrive: the lattice diagonal
-    # x = y, whose particles stay on it bit for bit by the mirror symmetry (|x - y| < dx/2, as the bench's
-    # implosion; with |x - y| < dx the neighbouring rows, initially at |x - y| = dx, came in or stayed out by
-    # round-off and by the flow: 84-128 particles in the window depending on the method, against 48 here,
-    # docs/second_order.md S15),
-    on = np.abs(st["x"][:, 0] - st["x"][:, 1]) < 0.5 * dx
-    s = (st["x"][on, 0] + st["x"][on, 1]) / np.sqrt(2.0)
+    # x = y, whose particles stay on it bit for bit by the mirror symmetry (the scene's on_diagonal, which the
+    # bench's implosion uses too),
+    on, s = SCENE.hook("on_diagonal")(cfg, st["x"])
     rho_e, v_e, p_e = SCENE.hook("exact_diagonal")(cfg, s, sim.t)
     window = (0.05, 0.25)  # excludes the shock at the corner (s < 0.05); holds the contact and rarefaction
     l1 = l1_error(s, st["rho"][on], rho_e, window)

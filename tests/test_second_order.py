@@ -242,8 +242,7 @@ def test_implosion_diagonal_second_order_beats_riemann(cpu64):
         sim = Simulation(cfg, sc.initial_state(cfg), method=method)
         sim.run(0.05)
         st = sim.state()
-        on = np.abs(st["x"][:, 0] - st["x"][:, 1]) < 0.5 * 0.3 / 61
-        s = st["x"][on].sum(axis=1) / np.sqrt(2.0)
+        on, s = sc.hook("on_diagonal")(cfg, st["x"])
         rho_e = sc.hook("exact_diagonal")(cfg, s, sim.t)[0]
         res[method, density] = [l1_error(s, st["rho"][on], rho_e, w) for w in ((0.05, 0.25), (0.05, 0.09), (0.09, 0.25))]
     print({k: [f"{e:.4f}" for e in v] for k, v in res.items()})

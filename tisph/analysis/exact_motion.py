@@ -1,0 +1,83 @@
+"""The density estimates of SPH for particles that move exactly with a planar flow: the representation floor.
+
+An SPH run's density error has two parts: how far its particles are from where the flow carries the fluid (the
+dynamics: dissipation, the start-up of a sharp initial jump, noise), and what the density estimate makes of
+particles that are exactly where they should be (the representation: eq. (1) smooths a density jump over the
+kernel, a lattice stretched by the flow sums a little off). This module gives the second part for a flow with
+an exact solution that is planar along a direction n (a Riemann problem, such as the implosion's diagonal
+before the shock reaches the corner): each particle keeps its transverse position and moves along n by the
+exact flow map, and the density sums are evaluated there with the particles' own masses (docs/second_order.md
+S17). It is NumPy, for a few hundred target particles; it is not part of a run.
+"""
+import numpy as np
+
+
+def planar_flow_map(S, rho0, rho_t, hi, lo=0.0, samples=400001):
+    """Positions s at time t of the fluid elements that were at S at t = 0, for a planar flow with density
+    rho0(s) at t = 0 and rho_t(s) at t (callables on arrays) on lo <= s <= hi, whose point hi has not moved
+    (the flow is undisturbed there). Mass conservation along the flow:
+
+        integral_s^hi rho_t ds' = integral_S^hi rho0 dS'
+
+    both sides by the trapezoidal rule on `samples` points (a jump costs at most half a sample's mass: with
+    the default 4e5 samples over the implosion's diagonal, s is off by ~1e-6, against a spacing of 2.5e-3 at
+    n = 121). Elements whose mass from hi exceeds the whole [lo, hi] at time t raise ValueError."""
+    g = np.linspace(lo, hi, samples)
+
+    def mass_above(rho):
+        r = np.asarray(rho(g), float)
+        c = np.concatenate([[0.0], np.cumsum(0.5 * (r[1:] + r[:-1]) * np.diff(g))])
+        return c[-1] - c  # decreasing from the whole mass at lo to 0 at hi
+    m0, mt = mass_above(rho0), mass_above(rho_t)
+    mS = np.interp(np.asarray(S, float), g, m0)
+    if np.any(mS > mt[0] * (1 + 1e-12)):
+        raise ValueError("an element's mass from hi exceeds [lo, hi] at time t: lower lo")
+    return np.interp(mS, mt[::-1], g[::-1])
+
+
+def gaussian_sum(x, weight, h, targets, chunk=64):
+    """sum_j weight_j W(|x_i - x_j|, h) for each index i in `targets`, with the paper's Gaussian, eq. (4),
+    W = (sqrt(pi) h)^-d exp(-r^2 / h^2), truncated at r = 3h and not renormalised (as tisph/physics/kernels.py's
+    `gaussian` and `gaussian-tc`, whose W is the same); one constant h. x is (N, d)."""
+    x = np.asarray(x, float)
+    d = x.shape[1]
+    weight = np.asarray(weight, float)
+    targets = np.asarray(targets)
+    out = np.empty(len(targets))
+    norm = (np.sqrt(np.pi) * h) ** (-d)
+    for a in range(0, len(targets), chunk):
+        t = targets[a:a + chunk]
+        r2 = ((x[None, :, :] - x[t, None, :]) ** 2).sum(axis=2) / (h * h)
+        out[a:a + chunk] = (np.where(r2 < 9.0, np.exp(-r2), 0.0) * weight[None, :]).sum(axis=1) * norm
+    return out
+
+
+def density_floors(X, m, h, normal, S_to_s, exact, targets, gamma):
+    """The two density estimates for the lattice X (N, d) with masses m, moved along the unit `normal` by the
+    flow map S -> S_to_s(S) (S = X . normal), at the particles `targets`:
+
+        mass   (eq. 1)            rho_i = sum_j m_j W_ij
+        energy (physics/density)  rho_i = sum_j m_j u_j W_ij / u_i
+
+    with u = p / ((gamma - 1) rho) of the exact solution at each moved particle. exact(s) -> (rho, v, p) along
+    n. Returns (s of the targets, exact rho there, rho mass, rho energy)."""
+    X = np.asarray(X, float)
+    normal = np.asarray(normal, float)
+    S = X @ normal
+    s = S_to_s(S)
+    x = X + (s - S)[:, None] * normal[None, :]
+    rho_e, _, p_e = exact(s)
+    u = p_e / ((gamma - 1.0) * rho_e)
+    rho_mass = gaussian_sum(x, m, h, targets)
+    rho_energy = gaussian_sum(x, np.asarray(m) * u, h, targets) / u[targets]
+    return s[targets], rho_e[targets], rho_mass, rho_energy
+
+
+def riemann_floors(X, m, h, normal, s0, rho_below, rho_above, exact, targets, gamma, hi, lo=0.0):
+    """density_floors for a planar Riemann problem: the initial density jumps at S = s0 along `normal` from
+    rho_below to rho_above; exact(s) -> (rho, v, p) at the time asked; [lo, hi] covers the lattice along
+    `normal` and the flow is undisturbed at hi."""
+    def flow(S):
+        return planar_flow_map(S, lambda q: np.where(q < s0, rho_below, rho_above), lambda q: exact(q)[0],
+                               hi, lo)
+    return density_floors(X, m, h, normal, flow, exact, targets, gamma)
