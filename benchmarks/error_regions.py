@@ -74,7 +74,8 @@ def floor_profiles(n):
                                                                          np.flatnonzero(low)[0]))
     on = np.flatnonzero(sc.hook("on_diagonal", "error_regions")(cfg, X)[0])
     s, rho_e, rho_m, rho_u = exact_motion.riemann_floors(X, np.asarray(init.m, float), h, np.ones(2) / np.sqrt(2.0),
-                                                         s0, lo_st[0], hi_st[0], exact, on, cfg.gamma, hi)
+                                                         s0, lo_st[0], hi_st[0], exact, on, cfg.gamma, hi,
+                                                         kernel=cfg.kernel)
     ex = ExactRiemann(hi_st, lo_st, cfg.gamma, x0=-s0)
     waves = {k: -v for k, v in ex.wave_positions(t).items() if k in WAVES}
     window = (0.05, 0.25)
@@ -100,6 +101,7 @@ def main(argv):
     methods = [m for m in methods if m != "--floor"]
     if floor and problem != "implosion":
         raise SystemExit("--floor: only for the implosion (a planar flow with an exact solution)")
+    backend.import_taichi()  # its banner on stderr: stdout holds only the JSON lines
     rows = floor_profiles(n) if floor else {}
     if methods:
         backend.init("cpu", "f64", fast_math=problem != "implosion")  # the implosion's exact sums run IEEE

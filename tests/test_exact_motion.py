@@ -2,7 +2,7 @@
 (docs/second_order.md S17). NumPy only: no Taichi runtime."""
 import numpy as np
 
-from tisph.analysis.exact_motion import density_floors, gaussian_sum, planar_flow_map, riemann_floors
+from tisph.analysis.exact_motion import density_floors, kernel_sum, planar_flow_map, riemann_floors
 from tisph.scene import SCENES_DIR, load_scene
 
 SCENE = load_scene(SCENES_DIR / "implosion.py")
@@ -17,21 +17,26 @@ def test_flow_map_of_a_uniform_compression():
     assert np.max(np.abs(s - 0.5 * (1.0 + S))) < 2e-6
 
 
-def test_gaussian_sum_of_a_uniform_lattice_is_its_density():
+def test_kernel_sum_of_a_uniform_lattice_is_its_density():
     # Given a square lattice of spacing dx and masses dx^2 (density 1) and h = 1.3 dx, the implosion's,
     dx = 0.01
     ax = (np.arange(41) + 0.5) * dx
     X = np.stack([a.ravel() for a in np.meshgrid(ax, ax, indexing="ij")], axis=1)
     centre = np.array([20 * 41 + 20])
-    rho = gaussian_sum(X, np.full(len(X), dx * dx), 1.3 * dx, centre)
-    # Then the sum at an interior particle is 1 less the Gaussian's truncation at 3h, exp(-9) = 1.2e-4 of its
-    # integral (the lattice's own sampling error is ~exp(-(pi h / dx)^2) ~ 1e-7): within 2e-4, and below 1
-    assert 1.0 - 2e-4 < rho[0] < 1.0
+    rho = kernel_sum(X, np.full(len(X), dx * dx), 1.3 * dx, centre, "gaussian")
+    rho_tc = kernel_sum(X, np.full(len(X), dx * dx), 1.3 * dx, centre, "gaussian-tc")
+    # Then each sum is its kernel's integral over the support: 1 - exp(-9) for the paper's Gaussian, truncated at
+    # 3h, and 1 for gaussian-tc, normalised over it; to within 5e-5, less than half the cut's own size e^-9 =
+    # 1.2e-4: the lattice samples the cut at q = 3 (a jump of the paper's Gaussian, a kink of gaussian-tc) with an
+    # error of that order (measured -2.9e-5 and +2.1e-5; the smooth part's sampling error is ~exp(-(pi h/dx)^2),
+    # 1e-7). gaussian-tc's +2.1e-5 is what the implosion's runs read in the gas the waves have not reached.
+    assert abs(rho[0] - (1.0 - np.exp(-9.0))) < 5e-5
+    assert abs(rho_tc[0] - 1.0) < 5e-5
 
 
 def test_a_gas_at_rest_keeps_both_estimates_at_its_density():
     # Given a uniform gas at rest (the identity flow map), Then eq. (1) and the energy-weighted sum both give its
-    # density (to the kernel's truncation, as above)
+    # density (to the lattice's sampling of the kernel's cut, as above)
     dx = 0.01
     ax = (np.arange(41) + 0.5) * dx
     X = np.stack([a.ravel() for a in np.meshgrid(ax, ax, indexing="ij")], axis=1)
@@ -63,7 +68,7 @@ def test_implosion_floor_is_first_order_and_the_energy_sum_halves_it():
     m121, u121 = implosion_floor(121)
     print(f"floor eq. (1) {m61:.5f} / {m121:.5f}, energy-weighted {u61:.5f} / {u121:.5f}")
     # Then eq. (1)'s error, most of it at the contact (an 8:1 mass jump it smooths over the kernel: L1 ~ h), falls
-    # by a factor near 2 when h halves (measured 2.30; between 1.6 and 3 allows the few particles at the
+    # by a factor near 2 when h halves (measured 2.34; between 1.6 and 3 allows the few particles at the
     # contact to sit differently against it at each n),
     assert 1.6 < m61 / m121 < 3.0
     # and the energy-weighted sum, whose pressure does not jump at the contact, is below eq. (1)'s at both n

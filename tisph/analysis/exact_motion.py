@@ -35,24 +35,37 @@ def planar_flow_map(S, rho0, rho_t, hi, lo=0.0, samples=400001):
     return np.interp(mS, mt[::-1], g[::-1])
 
 
-def gaussian_sum(x, weight, h, targets, chunk=64):
-    """sum_j weight_j W(|x_i - x_j|, h) for each index i in `targets`, with the paper's Gaussian, eq. (4),
-    W = (sqrt(pi) h)^-d exp(-r^2 / h^2), truncated at r = 3h and not renormalised (as tisph/physics/kernels.py's
-    `gaussian` and `gaussian-tc`, whose W is the same); one constant h. x is (N, d)."""
+def _bracket(kernel, q2):
+    """W h^d / sigma of tisph/physics/kernels.py's Gaussians, in NumPy: `gaussian` (the paper's eq. 4,
+    exp(-q^2) truncated at q = 3) and `gaussian-tc` (exp(-q^2) - e^-9 (10 - q^2), C^1 at q = 3; its W is what
+    its density sum uses, the held gradient does not enter)."""
+    if kernel == "gaussian":
+        return np.where(q2 < 9.0, np.exp(-q2), 0.0)
+    if kernel == "gaussian-tc":
+        e9 = np.exp(-9.0)
+        return np.where(q2 < 9.0, np.exp(-q2) - e9 * (10.0 - q2), 0.0)
+    raise ValueError(f"kernel {kernel!r}: the exact-motion sums know gaussian and gaussian-tc")
+
+
+def kernel_sum(x, weight, h, targets, kernel="gaussian-tc", chunk=64):
+    """sum_j weight_j W(|x_i - x_j|, h) for each index i in `targets`, with one constant h and the kernel
+    `kernel` (its normalisation sigma from tisph/physics/kernels.py; constructing a kernel starts no Taichi
+    runtime). x is (N, d)."""
+    from ..physics.kernels import make_kernel
     x = np.asarray(x, float)
     d = x.shape[1]
+    sigma = make_kernel(kernel, d).sigma
     weight = np.asarray(weight, float)
     targets = np.asarray(targets)
     out = np.empty(len(targets))
-    norm = (np.sqrt(np.pi) * h) ** (-d)
     for a in range(0, len(targets), chunk):
         t = targets[a:a + chunk]
-        r2 = ((x[None, :, :] - x[t, None, :]) ** 2).sum(axis=2) / (h * h)
-        out[a:a + chunk] = (np.where(r2 < 9.0, np.exp(-r2), 0.0) * weight[None, :]).sum(axis=1) * norm
+        q2 = ((x[None, :, :] - x[t, None, :]) ** 2).sum(axis=2) / (h * h)
+        out[a:a + chunk] = (_bracket(kernel, q2) * weight[None, :]).sum(axis=1) * sigma * h ** (-d)
     return out
 
 
-def density_floors(X, m, h, normal, S_to_s, exact, targets, gamma):
+def density_floors(X, m, h, normal, S_to_s, exact, targets, gamma, kernel="gaussian-tc"):
     """The two density estimates for the lattice X (N, d) with masses m, moved along the unit `normal` by the
     flow map S -> S_to_s(S) (S = X . normal), at the particles `targets`:
 
@@ -60,7 +73,7 @@ def density_floors(X, m, h, normal, S_to_s, exact, targets, gamma):
         energy (physics/density)  rho_i = sum_j m_j u_j W_ij / u_i
 
     with u = p / ((gamma - 1) rho) of the exact solution at each moved particle. exact(s) -> (rho, v, p) along
-    n. Returns (s of the targets, exact rho there, rho mass, rho energy)."""
+    n; `kernel` as kernel_sum's. Returns (s of the targets, exact rho there, rho mass, rho energy)."""
     X = np.asarray(X, float)
     normal = np.asarray(normal, float)
     S = X @ normal
@@ -68,16 +81,17 @@ def density_floors(X, m, h, normal, S_to_s, exact, targets, gamma):
     x = X + (s - S)[:, None] * normal[None, :]
     rho_e, _, p_e = exact(s)
     u = p_e / ((gamma - 1.0) * rho_e)
-    rho_mass = gaussian_sum(x, m, h, targets)
-    rho_energy = gaussian_sum(x, np.asarray(m) * u, h, targets) / u[targets]
+    rho_mass = kernel_sum(x, m, h, targets, kernel)
+    rho_energy = kernel_sum(x, np.asarray(m) * u, h, targets, kernel) / u[targets]
     return s[targets], rho_e[targets], rho_mass, rho_energy
 
 
-def riemann_floors(X, m, h, normal, s0, rho_below, rho_above, exact, targets, gamma, hi, lo=0.0):
+def riemann_floors(X, m, h, normal, s0, rho_below, rho_above, exact, targets, gamma, hi, lo=0.0,
+                   kernel="gaussian-tc"):
     """density_floors for a planar Riemann problem: the initial density jumps at S = s0 along `normal` from
     rho_below to rho_above; exact(s) -> (rho, v, p) at the time asked; [lo, hi] covers the lattice along
     `normal` and the flow is undisturbed at hi."""
     def flow(S):
         return planar_flow_map(S, lambda q: np.where(q < s0, rho_below, rho_above), lambda q: exact(q)[0],
                                hi, lo)
-    return density_floors(X, m, h, normal, flow, exact, targets, gamma)
+    return density_floors(X, m, h, normal, flow, exact, targets, gamma, kernel)
