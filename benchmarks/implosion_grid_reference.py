@@ -23,36 +23,10 @@ import argparse
 import numpy as np
 
 from step_cost import _sets  # benchmarks/step_cost.py (this folder)
-from tisph.analysis.euler_grid import box_errors, initial_cells, low_gas_extent, run
+from tisph.analysis.euler_grid import box_errors, cached_grid, implosion_grid, low_gas_extent
 from tisph.scene import SCENES_DIR, load_scene
 
 SCENE = SCENES_DIR / "implosion.py"
-
-
-def implosion_grid(cells, t):
-    """The scene's quarter box at t = 0 (its lattice for n = cells; the scene makes n odd) on as many cells, run to
-    time t: (cell centres, (rho, u, v, p), steps)."""
-    sc = load_scene(SCENE)
-    cfg = sc.resolve([("n", cells)])
-    lo, hi = cfg.box_lo[0], cfg.box_hi[0]
-    rho0, p0 = initial_cells(sc.initial_state(cfg), lo, hi)
-    return run(rho0, p0, hi - lo, t, cfg.gamma)
-
-
-def cached_grid(cells, t, cache=None):
-    """implosion_grid(cells, t), read from the .npz file `cache` if it holds this grid (cells, t), else computed
-    and, with `cache` given, written there (the 801^2 grid takes about 9 minutes)."""
-    if cache:
-        try:
-            with np.load(cache) as d:
-                if int(d["cells"]) == cells and float(d["t"]) == t:
-                    return d["xc"], d["W"], int(d["steps"])
-        except FileNotFoundError:
-            pass
-    xc, W, steps = implosion_grid(cells, t)
-    if cache:
-        np.savez(cache, xc=xc, W=W, steps=steps, cells=cells, t=t)
-    return xc, W, steps
 
 
 def grid_wall_jet(cells, t, columns=6):

@@ -10,7 +10,7 @@ import pytest
 from tisph.analysis.metrics import pareto_front
 from tisph.output.tables import markdown_table, write_csv
 from tisph.scene import SCENES_DIR, load_scene
-from tisph.studies import bench
+from tisph.studies import bench, bench_problems
 from tisph.studies.bench_report import against_classic, time_at_error, write_all
 
 FILES = ("results.json", "points.csv", "scaling.csv", "summary.md", "accuracy_vs_time.png", "accuracy_vs_time_p.png",
@@ -52,7 +52,7 @@ def test_against_classic_per_quantity_on_hand_made_fronts():
 def test_tube_errors_of_a_synthetic_profile():
     # Given the exact MG83 solution at t = 0.2 on 1200 points, with rho off by +0.01 and v by -0.02 everywhere
     # and p exact except +5 % within 2 h of the contact (the blip window is 4 h),
-    cfg, _, errors, _ = bench.build_mg83(64)
+    cfg, _, errors, _ = bench_problems.build_mg83(64)
     from tisph.analysis.exact_riemann import ExactRiemann
     ex = ExactRiemann((1.0, 0.0, 1.0), (0.25, 0.0, 0.1795), 1.4)
     x = np.linspace(-0.6, 0.6, 1200)
@@ -72,7 +72,7 @@ def test_tube_errors_of_a_synthetic_profile():
 def test_implosion_diagonal_errors_of_a_synthetic_profile():
     # Given particles on the diagonal of the quarter box carrying exact_diagonal at t = 0.05 (+0.02 in rho, the
     # velocity split equally on x and y), and off-diagonal particles with nonsense that must be ignored,
-    cfg, _, errors, _ = bench.build_implosion(25)
+    cfg, _, errors, _ = bench_problems.build_implosion(25)
     exact_diagonal = load_scene(SCENES_DIR / "implosion.py").hook("exact_diagonal")
     s = np.linspace(0.001, 0.42, 300)
     rho, v, p = exact_diagonal(cfg, s, 0.05)
@@ -85,6 +85,24 @@ def test_implosion_diagonal_errors_of_a_synthetic_profile():
     e = errors(st)
     assert e["L1_rho"] == pytest.approx(0.02, rel=1e-9)
     assert e["L1_p"] == pytest.approx(0.0, abs=1e-12) and e["L1_v"] == pytest.approx(0.0, abs=1e-12)
+
+
+def test_implosion_box_errors_against_a_made_up_reference(monkeypatch):
+    # Given a grid reference at rest, rho = p = 1 everywhere (standing in for the 301^2 grid of the quarter box at
+    # t = 0.2, which takes minutes to compute and has its own tests in test_grid_reference.py), and particles all
+    # over the box with rho off by +0.02, p by -0.03 and the velocity (0.03, 0.04) (|v - v_grid| = 0.05),
+    xc = (np.arange(21) + 0.5) * (0.3 / 21)
+    W = np.stack([np.ones((21, 21)), np.zeros((21, 21)), np.zeros((21, 21)), np.ones((21, 21))])
+    monkeypatch.setattr(bench_problems, "implosion_reference", lambda cells, t: (xc, W))
+    cfg, init, errors, _ = bench_problems.build_implosion_box(25)
+    x = np.asarray(init.x, float)
+    st = dict(x=x, m=np.asarray(init.m, float), rho=np.full(len(x), 1.02), p=np.full(len(x), 0.97),
+              v=np.tile([0.03, 0.04], (len(x), 1)), h=np.full(len(x), 0.01), t=0.2)
+    # Then the bench's implosion-box reports exactly those offsets as L1(rho), L1(p), L1(v), at the scene's t = 0.2
+    e = errors(st)
+    assert cfg.t_end == 0.2
+    assert e["L1_rho"] == pytest.approx(0.02, rel=1e-9) and e["L1_p"] == pytest.approx(0.03, rel=1e-9)
+    assert e["L1_v"] == pytest.approx(0.05, rel=1e-9)
 
 
 def test_studies_write_under_an_untracked_run_directory():

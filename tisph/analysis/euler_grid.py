@@ -137,6 +137,33 @@ def initial_cells(state, lo, hi):
     return np.asarray(state.rho, float).reshape(n, n), np.asarray(state.p, float).reshape(n, n)
 
 
+def implosion_grid(cells, t):
+    """scenes/implosion.py's quarter box at t = 0 (its lattice for n = cells; the scene makes n odd) on as many
+    cells, run to time t: (cell centres, (rho, u, v, p), steps)."""
+    from ..scene import SCENES_DIR, load_scene
+    sc = load_scene(SCENES_DIR / "implosion.py")
+    cfg = sc.resolve([("n", cells)])
+    lo, hi = cfg.box_lo[0], cfg.box_hi[0]
+    rho0, p0 = initial_cells(sc.initial_state(cfg), lo, hi)
+    return run(rho0, p0, hi - lo, t, cfg.gamma)
+
+
+def cached_grid(cells, t, cache=None):
+    """implosion_grid(cells, t), read from the .npz file `cache` if it holds this grid (cells, t), else computed
+    and, with `cache` given, written there (the 801^2 grid to t = 0.05 takes about 9 minutes here)."""
+    if cache:
+        try:
+            with np.load(cache) as d:
+                if int(d["cells"]) == cells and float(d["t"]) == t:
+                    return d["xc"], d["W"], int(d["steps"])
+        except FileNotFoundError:
+            pass
+    xc, W, steps = implosion_grid(cells, t)
+    if cache:
+        np.savez(cache, xc=xc, W=W, steps=steps, cells=cells, t=t)
+    return xc, W, steps
+
+
 def sample(xc, q, x):
     """Bilinear interpolation of the cell-centred field q (cells x cells, centres xc on both axes) at the points
     x (N, 2); between the outermost centres and the walls the nearest centre's value."""
