@@ -116,6 +116,12 @@ def test_studies_write_under_an_untracked_run_directory():
     assert "runs/" in ignored
 
 
+def test_every_problem_has_a_chart_title():
+    # Given the bench's problems, Then the report knows each one's title (it orders its panels and tables by them)
+    from tisph.studies.bench_report import TITLES
+    assert set(bench.PROBLEMS) <= set(TITLES)
+
+
 def test_plans_span_the_resolutions_and_keep_backends_apart():
     # Every problem has >= 5 sizes in the default plan, spanning >= 1.5 decades in particle number
     for name, (build, _, sizes) in bench.PROBLEMS.items():

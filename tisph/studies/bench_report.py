@@ -17,7 +17,8 @@ from ..render import charts
 from .load import TARGETS
 
 TITLES = {"mg83": "MG83 tube, 1D, t = 0.2", "sod": "Sod, 1D, t = 0.2", "tube2d": "MG83 tube, planar 2D, t = 0.2",
-          "implosion": "implosion diagonal, 2D, t = 0.05", "noh": "Noh, 2D, t = 0.6 (L1 ρ over r < 0.4)",
+          "implosion": "implosion diagonal, 2D, t = 0.05",
+          "implosion-box": "implosion, whole box, 2D, t = 0.2 (grid 301²)", "noh": "Noh, 2D, t = 0.6 (L1 ρ over r < 0.4)",
           "sedov": "Sedov, 2D, t = 0.1 (L1 ρ in shells, r < 1.2 R)"}
 COMBOS = (("cpu", "f64"), ("cpu", "f32"), ("vulkan", "f64"), ("vulkan", "f32"))  # solve-time columns of the table
 
