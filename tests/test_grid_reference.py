@@ -137,3 +137,27 @@ def test_riemann_muscl_is_closer_to_the_grid_than_riemann(cpu64, grid200):
     # error (even grids of 200^2 and 800^2 cells differed by 0.0018 in L1(rho)) enters both alike and is smaller
     # than the gap.
     assert l1["riemann-muscl"] < l1["riemann"]
+
+
+def test_riemann_muscl_pressure_beats_classic_after_the_reflections(cpu64):
+    from tisph.core.simulation import Simulation
+    # Given the quarter box at t = 0.2, the paper's first still (the shock has reflected off both walls and the
+    # corner, the reflections have crossed the contact), on the grid of 201^2 cells from the scene's own state,
+    cfg = SCENE.resolve([("n", 200)])
+    rho0, p0 = initial_cells(SCENE.initial_state(cfg), 0.0, 0.3)
+    xc, W, _ = run(rho0, p0, 0.3, 0.2, cfg.gamma)
+    # and classic and riemann-muscl at n = 61 to the same time (the scene's exact sums),
+    err = {}
+    for method in ("classic", "riemann-muscl"):
+        c = SCENE.resolve([("n", 61)])
+        sim = Simulation(c, SCENE.initial_state(c), method=method)
+        sim.run(0.2)
+        err[method] = box_errors(xc, W, sim.state())
+    print({m: {k: round(v[0], 5) for k, v in e.items()} for m, e in err.items()})
+    # Then over the whole box riemann-muscl's L1(p) is below 0.85x classic's (measured 0.0186 against 0.0278, 0.67x;
+    # 0.70x against 401^2 cells, 0.63-0.72x at n = 61-241, docs/second_order.md S18): the reconstructed Riemann pressure is the more accurate
+    # after the reflections. The grid's own error (201^2 against 401^2 cells: 0.0018 in L1(p), a tenth of the SPH
+    # errors here) enters both alike and cannot close a 15 % gap; and its L1(rho) is within 10 % of classic's
+    # (measured 0.0224 against 0.0230, 0.97x)
+    assert err["riemann-muscl"]["p"][0] < 0.85 * err["classic"]["p"][0]
+    assert err["riemann-muscl"]["rho"][0] < 1.1 * err["classic"]["rho"][0]
