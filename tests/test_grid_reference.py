@@ -1,6 +1,7 @@
 """The grid reference of tisph.analysis.euler_grid (a finite-volume Euler solver, not an SPH method): it conserves,
 keeps the implosion's mirror symmetry, matches the exact planar Riemann problem along the implosion's diagonal;
-and riemann-muscl is closer to it than riemann over the implosion's whole quarter box (docs/second_order.md S15)."""
+and riemann-muscl is closer to it than riemann over the implosion's whole quarter box (docs/second_order.md S15),
+and closer than classic in pressure after the reflections, at t = 0.2 (S18)."""
 import dataclasses
 
 import numpy as np
