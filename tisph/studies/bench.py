@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from . import run_dir
-from .bench_problems import PROBLEMS, _scene
+from .bench_problems import PROBLEMS, scene_named
 from .load import load_probe, machine_load, timed
 
 OUT = run_dir("bench")
@@ -37,7 +37,7 @@ def run_sedov3d(n_side, method, *, reps=3, quiet_wait=0.0):
     particles after two warm-up steps (every kernel compiled): median and best of `reps` steps."""
     import taichi as ti
     from ..core.simulation import Simulation
-    sc, t0 = _scene("sedov.py"), time.perf_counter()
+    sc, t0 = scene_named("sedov.py"), time.perf_counter()
     cfg = sc.resolve([("geometry", "spherical"), ("n", n_side)])
     sim = Simulation(cfg, sc.initial_state(cfg), method=method)
     for _ in range(2):
@@ -101,7 +101,7 @@ def run_scaling(n_target, method, *, quiet_wait=0.0):
     the density and force passes alone; ti.sync() after each; `reps` of each, median and best."""
     import taichi as ti
     from ..core.simulation import Simulation
-    sc = _scene("implosion.py")
+    sc = scene_named("implosion.py")
     cfg = sc.resolve([("n", int(round(np.sqrt(n_target))))])
     t0 = time.perf_counter()
     sim = Simulation(cfg, sc.initial_state(cfg), method=method)

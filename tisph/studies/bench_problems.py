@@ -17,7 +17,8 @@ from ..lattice import cell_centred
 from ..scene import SCENES_DIR, load_scene
 from . import run_dir
 
-def _scene(name):
+def scene_named(name):
+    """The scene module scenes/<name> (e.g. "implosion.py"), loaded (no Taichi runtime)."""
     return load_scene(SCENES_DIR / name)
 
 
@@ -37,7 +38,7 @@ def _scene_tube(sc, cfg):
 
 
 def build_mg83(n):
-    sc = _scene("shock_tube.py")
+    sc = scene_named("shock_tube.py")
     cfg = sc.resolve([("n", n)])
     return cfg, sc.initial_state(cfg), _scene_tube(sc, cfg), "scene"
 
@@ -45,7 +46,7 @@ def build_mg83(n):
 def build_sod(n):
     """scenes/riemann_1d.py with problem=sod: [0, 1], walls, (1, 0, 1) | (0.125, 0, 0.1) at x0 = 0.5, equal-mass
     lattice, adaptive h (eta_h 1.5), Gaussian, t = 0.2."""
-    sc = _scene("riemann_1d.py")
+    sc = scene_named("riemann_1d.py")
     cfg = sc.resolve([("problem", "sod"), ("n", n)])
     return cfg, sc.initial_state(cfg), _scene_tube(sc, cfg), "riemann_1d"
 
@@ -58,7 +59,7 @@ def build_tube2d(n):
     scenes/shock_tube.py (its states: the exact_solver hook's left and right)."""
     from ..config import SimConfig
     from ..scene import InitialState
-    sc = _scene("shock_tube.py")
+    sc = scene_named("shock_tube.py")
     n = 2 * (n // 2)
     d, k = 0.6 / n, max(4, int(round(n / 30)))
     # cell centres in units of the spacing (i + 1/2, j + 1/2), scaled: the spacing is exactly d (2d) on both axes
@@ -79,7 +80,7 @@ def build_implosion(n):
     tests/test_implosion.py, s in (0.05, 0.25). The contact of the blip: the planar Riemann problem of the
     initial jump, its high and low states read from the scene's initial state (low_region hook)."""
     from ..analysis.exact_riemann import ExactRiemann
-    sc = _scene("implosion.py")
+    sc = scene_named("implosion.py")
     cfg = sc.resolve([("n", n), ("t_end", 0.05)])
     init = sc.initial_state(cfg)
     low = sc.hook("low_region", "the bench's implosion")(cfg, np.asarray(init.x, float))
@@ -119,7 +120,7 @@ def build_implosion_box(n):
     means of |rho - rho_grid|, |p - p_grid|, |v - v_grid| (euler_grid.box_errors; docs/second_order.md S18). The
     grid is computed at the first evaluation, not here, and before the bench starts its clock."""
     from ..analysis.euler_grid import box_errors
-    sc = _scene("implosion.py")
+    sc = scene_named("implosion.py")
     cfg = sc.resolve([("n", n), ("t_end", IMPLOSION_BOX["t"])])
 
     def errors(st):
@@ -134,7 +135,7 @@ def build_radial(scene, l1_key, n):
     """scenes/noh.py (PySPH's set-up, open boundary, t = 0.6; L1_rho over r < 0.4) or scenes/sedov.py (2D, walled,
     t = 0.1; L1_rho = L1_rho_bins, radial shells for r < 1.2 R) at n^2 particles. Errors: the scene's error_norms
     (tisph/reports/radial.py: rho_core, shock radius, peak density, energy), the particle L1 as L1_rho_particles."""
-    sc = _scene(scene)
+    sc = scene_named(scene)
     cfg, norms = sc.resolve([("n", n), ("stills", "")]), sc.hook("error_norms", "the bench")
 
     def errors(st, **kw):
