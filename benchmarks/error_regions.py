@@ -26,9 +26,20 @@ from tisph import backend
 WAVES = ("left_head", "left_tail", "contact", "right_head")  # MG83: rarefaction head and tail, contact, shock
 
 
+def implosion_waves(cfg, init, t):
+    """{wave: s} of the planar Riemann problem along the implosion's diagonal at t, mirrored so that the waves keep
+    their 1D names; its two states read from the initial state as the bench reads them (low_region hook)."""
+    from tisph.analysis.exact_riemann import ExactRiemann
+    from tisph.scene import SCENES_DIR, load_scene
+    sc = load_scene(SCENES_DIR / "implosion.py")
+    low = sc.hook("low_region", "error_regions")(cfg, np.asarray(init.x, float))
+    hi, lo = ((float(init.rho[k]), 0.0, float(init.p[k])) for k in (np.flatnonzero(~low)[0], np.flatnonzero(low)[0]))
+    ex = ExactRiemann(hi, lo, cfg.gamma, x0=-0.15 / np.sqrt(2.0))
+    return {k: -v for k, v in ex.wave_positions(t).items() if k in WAVES}
+
+
 def profile(problem, n, method):
     """(position, rho, rho_exact, {wave: position}, window, L1 of the bench's evaluator) at the problem's end."""
-    from tisph.analysis.exact_riemann import ExactRiemann
     from tisph.core.simulation import Simulation
     from tisph.scene import SCENES_DIR, load_scene
     from tisph.studies import bench
@@ -41,12 +52,7 @@ def profile(problem, n, method):
         sc = load_scene(SCENES_DIR / "implosion.py")
         on, s = sc.hook("on_diagonal", "error_regions")(cfg, st["x"])
         exact = sc.hook("exact_diagonal", "error_regions")(cfg, s, t)[0]
-        low = sc.hook("low_region", "error_regions")(cfg, np.asarray(init.x, float))  # as the bench reads them
-        hi, lo = ((float(init.rho[k]), 0.0, float(init.p[k])) for k in (np.flatnonzero(~low)[0],
-                                                                       np.flatnonzero(low)[0]))
-        ex = ExactRiemann(hi, lo, cfg.gamma, x0=-0.15 / np.sqrt(2.0))
-        waves = {k: -v for k, v in ex.wave_positions(t).items() if k in WAVES}
-        return s, st["rho"][on], exact, waves, (0.05, 0.25), l1
+        return s, st["rho"][on], exact, implosion_waves(cfg, init, t), (0.05, 0.25), l1
     sc = load_scene(SCENES_DIR / "shock_tube.py")
     ex = sc.hook("exact_solver", "error_regions")(cfg)
     x = st["x"][:, 0]
@@ -57,28 +63,12 @@ def profile(problem, n, method):
 def floor_profiles(n):
     """{"floor-mass": ..., "floor-energy": ...}: (s, rho, rho_exact, waves, window, L1) as `profile` gives, for
     the implosion's lattice moved by the exact planar flow to the bench's t_end (before the shock reaches the
-    corner), its diagonal particles' density sums there."""
-    from tisph.analysis import exact_motion
-    from tisph.analysis.exact_riemann import ExactRiemann
-    from tisph.scene import SCENES_DIR, load_scene
+    corner), its diagonal particles' density sums there (exact_motion.implosion_floors)."""
+    from tisph.analysis.exact_motion import implosion_floors
     from tisph.studies import bench
     cfg, init, _, _ = bench.PROBLEMS["implosion"][0](n)
-    sc = load_scene(SCENES_DIR / "implosion.py")
-    t = cfg.t_end
-    X, h = np.asarray(init.x, float), float(init.h[0])
-    exact = lambda s: sc.hook("exact_diagonal", "error_regions")(cfg, s, t)  # noqa: E731
-    s0 = 0.15 / np.sqrt(2.0)
-    hi = np.sqrt(2.0) * (cfg.box_hi[0] - cfg.box_lo[0])  # the far corner: the high gas at rest there
-    low = sc.hook("low_region", "error_regions")(cfg, X)
-    hi_st, lo_st = ((float(init.rho[k]), 0.0, float(init.p[k])) for k in (np.flatnonzero(~low)[0],
-                                                                         np.flatnonzero(low)[0]))
-    on = np.flatnonzero(sc.hook("on_diagonal", "error_regions")(cfg, X)[0])
-    s, rho_e, rho_m, rho_u = exact_motion.riemann_floors(X, np.asarray(init.m, float), h, np.ones(2) / np.sqrt(2.0),
-                                                         s0, lo_st[0], hi_st[0], exact, on, cfg.gamma, hi,
-                                                         kernel=cfg.kernel)
-    ex = ExactRiemann(hi_st, lo_st, cfg.gamma, x0=-s0)
-    waves = {k: -v for k, v in ex.wave_positions(t).items() if k in WAVES}
-    window = (0.05, 0.25)
+    s, rho_e, rho_m, rho_u = implosion_floors(n, cfg.t_end)
+    waves, window = implosion_waves(cfg, init, cfg.t_end), (0.05, 0.25)
     win = (s > window[0]) & (s < window[1])
     return {name: (s, rho, rho_e, waves, window, float(np.abs(rho - rho_e)[win].mean()))
             for name, rho in (("floor-mass", rho_m), ("floor-energy", rho_u))}

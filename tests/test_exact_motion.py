@@ -2,10 +2,7 @@
 (docs/second_order.md S17). NumPy only: no Taichi runtime."""
 import numpy as np
 
-from tisph.analysis.exact_motion import density_floors, kernel_sum, planar_flow_map, riemann_floors
-from tisph.scene import SCENES_DIR, load_scene
-
-SCENE = load_scene(SCENES_DIR / "implosion.py")
+from tisph.analysis.exact_motion import density_floors, implosion_floors, kernel_sum, planar_flow_map
 
 
 def test_flow_map_of_a_uniform_compression():
@@ -50,13 +47,7 @@ def test_a_gas_at_rest_keeps_both_estimates_at_its_density():
 def implosion_floor(n):
     """(L1 of eq. 1, L1 of the energy-weighted density) on the implosion's diagonal, window 0.05 < s < 0.25, for
     the scene's lattice moved by the exact planar flow to t = 0.05."""
-    cfg = SCENE.resolve([("n", n)])
-    init = SCENE.initial_state(cfg)
-    X = np.asarray(init.x, float)
-    on = np.flatnonzero(SCENE.hook("on_diagonal")(cfg, X)[0])
-    exact = lambda s: SCENE.hook("exact_diagonal")(cfg, s, 0.05)  # noqa: E731
-    s, rho_e, rho_m, rho_u = riemann_floors(X, init.m, float(init.h[0]), np.ones(2) / np.sqrt(2), 0.15 / np.sqrt(2),
-                                            0.125, 1.0, exact, on, cfg.gamma, hi=0.3 * np.sqrt(2))
+    s, rho_e, rho_m, rho_u = implosion_floors(n, 0.05)
     win = (s > 0.05) & (s < 0.25)
     return np.abs(rho_m - rho_e)[win].mean(), np.abs(rho_u - rho_e)[win].mean()
 

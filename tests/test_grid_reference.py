@@ -7,7 +7,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from tisph.analysis.euler_grid import box_errors, box_l1, initial_cells, low_gas_extent, run, sample
+from tisph.analysis.euler_grid import box_errors, box_l1, implosion_grid, initial_cells, low_gas_extent, run, sample
 from tisph.scene import SCENES_DIR, load_scene
 
 SCENE = load_scene(SCENES_DIR / "implosion.py")
@@ -144,9 +144,7 @@ def test_riemann_muscl_pressure_beats_classic_after_the_reflections(cpu64):
     from tisph.core.simulation import Simulation
     # Given the quarter box at t = 0.2, the paper's first still (the shock has reflected off both walls and the
     # corner, the reflections have crossed the contact), on the grid of 201^2 cells from the scene's own state,
-    cfg = SCENE.resolve([("n", 200)])
-    rho0, p0 = initial_cells(SCENE.initial_state(cfg), 0.0, 0.3)
-    xc, W, _ = run(rho0, p0, 0.3, 0.2, cfg.gamma)
+    xc, W, _ = implosion_grid(200, 0.2)
     # and classic and riemann-muscl at n = 61 to the same time (the scene's exact sums),
     err = {}
     for method in ("classic", "riemann-muscl"):
@@ -156,8 +154,8 @@ def test_riemann_muscl_pressure_beats_classic_after_the_reflections(cpu64):
         err[method] = box_errors(xc, W, sim.state())
     print({m: {k: round(v[0], 5) for k, v in e.items()} for m, e in err.items()})
     # Then over the whole box riemann-muscl's L1(p) is below 0.85x classic's (measured 0.0186 against 0.0278, 0.67x;
-    # 0.70x against 401^2 cells, 0.63-0.72x at n = 61-241, docs/second_order.md S18): the reconstructed Riemann pressure is the more accurate
-    # after the reflections. The grid's own error (201^2 against 401^2 cells: 0.0018 in L1(p), a tenth of the SPH
+    # 0.70x against 401^2 cells, 0.63-0.72x at n = 61-241, docs/second_order.md S18): the reconstructed Riemann
+    # pressure is the more accurate after the reflections. The grid's own error (201^2 against 401^2 cells: 0.0018 in L1(p), a tenth of the SPH
     # errors here) enters both alike and cannot close a 15 % gap; and its L1(rho) is within 10 % of classic's
     # (measured 0.0224 against 0.0230, 0.97x)
     assert err["riemann-muscl"]["p"][0] < 0.85 * err["classic"]["p"][0]

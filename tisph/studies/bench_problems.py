@@ -123,11 +123,13 @@ def build_implosion_box(n):
     sc = scene_named("implosion.py")
     cfg = sc.resolve([("n", n), ("t_end", IMPLOSION_BOX["t"])])
 
+    def reference():
+        return implosion_reference(IMPLOSION_BOX["cells"], IMPLOSION_BOX["t"])
+
     def errors(st):
-        xc, W = implosion_reference(IMPLOSION_BOX["cells"], IMPLOSION_BOX["t"])
-        e = box_errors(xc, W, st)
+        e = box_errors(*reference(), st)
         return dict(L1_rho=e["rho"][0], L1_p=e["p"][0], L1_v=e["v"][0])
-    errors.prepare = lambda: implosion_reference(IMPLOSION_BOX["cells"], IMPLOSION_BOX["t"])
+    errors.prepare = reference
     return cfg, sc.initial_state(cfg), errors, "scene"
 
 
