@@ -31,6 +31,7 @@ def _one_clear_line(res, *words):
     ([SCENES + "/shock_tube.py", "--method", "sph"], ["invalid choice: 'sph'"]),
     ([SCENES + "/shock_tube.py", "--arch", "metal"], ["invalid choice: 'metal'"]),
     ([SCENES + "/shock_tube.py", "--arch", "cuda", "--quiet"], ["backend 'cuda' is not available"]),
+    ([SCENES + "/shock_tube.py", "--backend", "cuda", "--quiet"], ["backend 'cuda' is not available"]),
     ([SCENES + "/shock_tube.py", "--fp", "f16"], ["unknown precision"]),
     ([SCENES + "/shock_tube.py", "--renderer", "povray"], ["unknown renderer 'povray'"]),
     ([SCENES + "/nowhere.py"], ["not found"]),

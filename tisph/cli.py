@@ -25,7 +25,8 @@ def build_parser():
     p.add_argument("--method", choices=list(METHODS), help="run one method")
     p.add_argument("--methods", nargs="+", choices=list(METHODS), metavar="NAME",
                    help=f"run several methods side by side ({', '.join(METHODS)})")
-    p.add_argument("--arch", default="cpu", choices=list(ARCHS), help="Taichi backend (default cpu)")
+    p.add_argument("--arch", "--backend", dest="arch", default="cpu", choices=list(ARCHS),
+                   help="Taichi backend (default cpu); --backend is the same option")
     p.add_argument("--fp", default="f64", help="precision: f32 or f64 (default f64)")
     p.add_argument("--threads", type=int, default=None, help="CPU threads, >= 1 (default: all cores)")
     p.add_argument("--n", type=int, help="resolution (the scene's meaning)")
