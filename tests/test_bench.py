@@ -10,7 +10,7 @@ import pytest
 from tisph.analysis.metrics import pareto_front
 from tisph.output.tables import markdown_table, write_csv
 from tisph.scene import SCENES_DIR, load_scene
-from tisph.studies import bench, bench_problems
+from tisph.studies import bench, bench_problems, run_dir
 from tisph.studies.bench_report import against_classic, time_at_error, write_all
 
 FILES = ("results.json", "points.csv", "scaling.csv", "summary.md", "accuracy_vs_time.png", "accuracy_vs_time_p.png",
@@ -103,6 +103,21 @@ def test_implosion_box_errors_against_a_made_up_reference(monkeypatch):
     assert cfg.t_end == 0.2
     assert e["L1_rho"] == pytest.approx(0.02, rel=1e-9) and e["L1_p"] == pytest.approx(0.03, rel=1e-9)
     assert e["L1_v"] == pytest.approx(0.05, rel=1e-9)
+
+
+def test_implosion_grid_reference_is_kept_in_the_bench_output(monkeypatch, tmp_path):
+    # Given the bench told to write under tmp_path (its --out; the worker calls use_grid_cache with it)
+    from tisph.analysis import euler_grid
+    seen = []
+    monkeypatch.setattr(euler_grid, "cached_grid", lambda cells, t, path: seen.append(path) or (None, None, None))
+    try:
+        bench_problems.use_grid_cache(tmp_path / "out")
+        bench_problems.implosion_reference(21, 0.2)
+    finally:
+        bench_problems.use_grid_cache(run_dir("bench"))
+    # Then the grid reference is cached there, never under the working directory's runs/bench/
+    assert seen == [str(tmp_path / "out" / "grid_implosion_21_t0.2.npz")]
+    assert (tmp_path / "out").is_dir()
 
 
 def test_studies_write_under_an_untracked_run_directory():

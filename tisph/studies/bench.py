@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from . import run_dir
-from .bench_problems import PROBLEMS, scene_named
+from .bench_problems import PROBLEMS, scene_named, use_grid_cache
 from .load import load_probe, machine_load, timed
 
 OUT = run_dir("bench")
@@ -126,6 +126,8 @@ def worker(plan_path):
     """Child process: one (backend, precision); prints one JSON line per task as it finishes."""
     from .. import backend
     plan = json.loads(Path(plan_path).read_text())
+    if plan.get("grid_cache"):
+        use_grid_cache(plan["grid_cache"])
     info = backend.init(plan["backend"], plan["fp"])
     import taichi as ti
     tag = dict(backend=info["arch"], fp=info["fp"], fast_math=info["fast_math"],
@@ -210,12 +212,14 @@ def _progress(r, backend, fp, t0):
           flush=True)
 
 
-def run_group(backend, fp, tasks, plan, timeout):
-    """One (backend, precision) in its own process; returns its records (a crash or a timeout is a record)."""
+def run_group(backend, fp, tasks, plan, timeout, out=None):
+    """One (backend, precision) in its own process; returns its records (a crash or a timeout is a record). The
+    implosion's grid reference is kept in `out` (the bench's --out)."""
     cap = plan["gpu"]["cap_s"] if backend != "cpu" else plan["cap_s"]
     with tempfile.TemporaryDirectory(prefix="tisph_bench_") as tmp:
         (Path(tmp) / "plan.json").write_text(json.dumps(dict(backend=backend, fp=fp, tasks=tasks, cap_s=cap,
-                                                              repeats=plan["repeats"], quiet_wait=plan["quiet_wait"])))
+                                                              repeats=plan["repeats"], quiet_wait=plan["quiet_wait"],
+                                                              grid_cache=str(out) if out else None)))
         with open(Path(tmp) / "stderr.txt", "w") as err:  # a file, not a pipe: a chatty child never blocks
             proc = subprocess.Popen([sys.executable, "-m", "tisph.studies.bench", "--worker", str(Path(tmp) / "plan.json")],
                                     stdout=subprocess.PIPE, stderr=err, text=True)
@@ -271,7 +275,7 @@ def main(argv=None):
         if status[arch] != "ok":
             rows.append(dict(kind="skipped", backend=arch, fp=fp, reason=status[arch]))
         elif tasks:
-            rows += run_group(arch, fp, tasks, plan, a.timeout)
+            rows += run_group(arch, fp, tasks, plan, a.timeout, a.out)
     rows += peer_rows(plan, a.problems, a.no_peer, PROBLEMS)
     from ..output.writers import git_revision, package_versions
     rows.append(dict(kind="info", what="run", plan=name, started=started, wall_s=time.perf_counter() - t_start,

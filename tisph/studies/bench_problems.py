@@ -9,6 +9,7 @@ times the run and bench_report charts each L1 against the time.
     noh, sedov     scenes/noh.py, scenes/sedov.py: the scenes' error_norms (tisph/reports/radial.py)
 """
 import functools
+from pathlib import Path
 
 import numpy as np
 
@@ -99,14 +100,22 @@ def build_implosion(n):
 
 
 IMPLOSION_BOX = dict(t=0.2, cells=300)  # the grid reference of implosion-box: 301^2 cells (the scene makes n odd)
+_GRID_CACHE = {"dir": run_dir("bench")}  # where implosion_reference keeps its grid; the bench sets it to its --out
+
+
+def use_grid_cache(directory):
+    """Keep the implosion's grid reference in `directory` (the bench's --out), not in runs/bench/."""
+    _GRID_CACHE["dir"] = Path(directory)
+    implosion_reference.cache_clear()
 
 
 @functools.lru_cache(maxsize=None)
 def implosion_reference(cells, t):
-    """(cell centres, (rho, u, v, p)) of the implosion's grid reference at time t, kept in
-    runs/bench/grid_implosion_<cells>_t<t>.npz between runs (301^2 cells to t = 0.2: ~2.5 minutes, once)."""
+    """(cell centres, (rho, u, v, p)) of the implosion's grid reference at time t, kept between runs in
+    <bench --out>/grid_implosion_<cells>_t<t>.npz (runs/bench/ by default; 301^2 cells to t = 0.2: ~2.5 minutes,
+    once)."""
     from ..analysis.euler_grid import cached_grid
-    cache = run_dir("bench") / f"grid_implosion_{cells}_t{t:g}.npz"
+    cache = _GRID_CACHE["dir"] / f"grid_implosion_{cells}_t{t:g}.npz"
     cache.parent.mkdir(parents=True, exist_ok=True)
     xc, W, _ = cached_grid(cells, t, str(cache))
     return xc, W
