@@ -26,15 +26,11 @@ from tisph import backend
 WAVES = ("left_head", "left_tail", "contact", "right_head")  # MG83: rarefaction head and tail, contact, shock
 
 
-def implosion_waves(cfg, init, t):
-    """{wave: s} of the planar Riemann problem along the implosion's diagonal at t, mirrored so that the waves keep
-    their 1D names; its two states read from the initial state as the bench reads them (low_region hook)."""
-    from tisph.analysis.exact_riemann import ExactRiemann
+def implosion_waves(cfg, t):
+    """{wave: s} of the planar Riemann problem along the implosion's diagonal at t (the diagonal_solver hook),
+    mirrored so that the waves keep their 1D names."""
     from tisph.scene import SCENES_DIR, load_scene
-    sc = load_scene(SCENES_DIR / "implosion.py")
-    low = sc.hook("low_region", "error_regions")(cfg, np.asarray(init.x, float))
-    hi, lo = ((float(init.rho[k]), 0.0, float(init.p[k])) for k in (np.flatnonzero(~low)[0], np.flatnonzero(low)[0]))
-    ex = ExactRiemann(hi, lo, cfg.gamma, x0=-0.15 / np.sqrt(2.0))
+    ex = load_scene(SCENES_DIR / "implosion.py").hook("diagonal_solver", "error_regions")(cfg)
     return {k: -v for k, v in ex.wave_positions(t).items() if k in WAVES}
 
 
@@ -52,7 +48,7 @@ def profile(problem, n, method):
         sc = load_scene(SCENES_DIR / "implosion.py")
         on, s = sc.hook("on_diagonal", "error_regions")(cfg, st["x"])
         exact = sc.hook("exact_diagonal", "error_regions")(cfg, s, t)[0]
-        return s, st["rho"][on], exact, implosion_waves(cfg, init, t), (0.05, 0.25), l1
+        return s, st["rho"][on], exact, implosion_waves(cfg, t), (0.05, 0.25), l1
     sc = load_scene(SCENES_DIR / "shock_tube.py")
     ex = sc.hook("exact_solver", "error_regions")(cfg)
     x = st["x"][:, 0]
@@ -68,7 +64,7 @@ def floor_profiles(n):
     from tisph.studies import bench
     cfg, init, _, _ = bench.PROBLEMS["implosion"][0](n)
     s, rho_e, rho_m, rho_u = implosion_floors(n, cfg.t_end)
-    waves, window = implosion_waves(cfg, init, cfg.t_end), (0.05, 0.25)
+    waves, window = implosion_waves(cfg, cfg.t_end), (0.05, 0.25)
     win = (s > window[0]) & (s < window[1])
     return {name: (s, rho, rho_e, waves, window, float(np.abs(rho - rho_e)[win].mean()))
             for name, rho in (("floor-mass", rho_m), ("floor-energy", rho_u))}

@@ -146,13 +146,18 @@ def on_diagonal(cfg, x):
     return on, s
 
 
+def diagonal_solver(cfg):
+    """The planar Riemann problem of the initial jump along the diagonal (ExactRiemann), in the mirrored
+    coordinate -s: left = the high state, moving towards -s, the diaphragm at -s0, s0 = 0.15/sqrt(2). Negate
+    its wave positions and velocities for s. The one place that states the diagonal's problem: exact_diagonal,
+    the bench, benchmarks/error_regions.py and the exact-motion floor read it."""
+    from tisph.analysis.exact_riemann import ExactRiemann
+    return ExactRiemann(HIGH, LOW, cfg.gamma, x0=-0.15 / np.sqrt(2.0))
+
+
 def exact_diagonal(cfg, s, t):
     """Before the shock reaches the corner, the flow along the diagonal is the planar Riemann problem of
-    the initial jump. s = distance from the corner (quarter box) or from the centre (full box) along the
-    diagonal; returns (rho, v along +s, p). High state at s > s0 = 0.15/sqrt(2)."""
-    from tisph.analysis.exact_riemann import ExactRiemann
-    s0 = 0.15 / np.sqrt(2.0)
-    # the solver takes left = high state moving towards -s: solve in the mirrored coordinate -s
-    ex = ExactRiemann(HIGH, LOW, cfg.gamma, x0=-s0)
-    rho, v, p = ex.sample(-np.asarray(s), t)
+    the initial jump (diagonal_solver). s = distance from the corner (quarter box) or from the centre (full
+    box) along the diagonal; returns (rho, v along +s, p). High state at s > s0 = 0.15/sqrt(2)."""
+    rho, v, p = diagonal_solver(cfg).sample(-np.asarray(s), t)
     return rho, -v, p

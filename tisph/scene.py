@@ -34,6 +34,8 @@ HOOKS = {
                       "recorded in diagnostics.csv at every output",
     "exact_diagonal": "exact_diagonal(cfg, s, t) -> (rho, v, p) along the box diagonal at arc length s, valid "
                       "while the waves are 1D there (the implosion's early-time check)",
+    "diagonal_solver": "diagonal_solver(cfg) -> analysis.exact_riemann.ExactRiemann of the planar problem along "
+                       "the box diagonal, in the coordinate -s (the implosion: its two states and wave positions)",
     "on_diagonal": "on_diagonal(cfg, x) -> (bool array, s): the particles on the box diagonal that exact_diagonal "
                    "describes, and their arc length s",
     "error_norms": "error_norms(cfg, state) -> dict name -> float: the scene's errors against its exact "

@@ -100,15 +100,14 @@ def riemann_floors(X, m, h, normal, s0, rho_below, rho_above, exact, targets, ga
 def implosion_floors(n, t=0.05):
     """riemann_floors for scenes/implosion.py's quarter box at n (its lattice, masses, h and kernel), at the
     particles of its lattice diagonal (the on_diagonal hook), against its exact_diagonal at time t (before the
-    shock reaches the corner, t <= 0.05). The jump's two densities are read from the scene's initial state
-    (low_region hook). Returns density_floors' (s, exact rho, rho mass, rho energy)."""
+    shock reaches the corner, t <= 0.05). The jump's two densities are the diagonal_solver hook's states. Returns density_floors' (s, exact rho, rho mass, rho energy)."""
     from ..scene import SCENES_DIR, load_scene
     sc = load_scene(SCENES_DIR / "implosion.py")
     cfg = sc.resolve([("n", n)])
     init = sc.initial_state(cfg)
     X, m = np.asarray(init.x, float), np.asarray(init.m, float)
-    low = sc.hook("low_region", "the exact-motion floor")(cfg, X)
-    rho_low, rho_high = float(init.rho[np.flatnonzero(low)[0]]), float(init.rho[np.flatnonzero(~low)[0]])
+    ex = sc.hook("diagonal_solver", "the exact-motion floor")(cfg)
+    rho_high, rho_low = ex.left[0], ex.right[0]
     on = np.flatnonzero(sc.hook("on_diagonal", "the exact-motion floor")(cfg, X)[0])
     diagonal = sc.hook("exact_diagonal", "the exact-motion floor")
     # the diaphragm x + y = 0.15 at s0 = 0.15/sqrt 2; the far corner, s = sqrt 2 x the side, is at rest

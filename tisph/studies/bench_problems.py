@@ -79,18 +79,13 @@ def build_implosion(n):
     """The quarter box at t = 0.05: the particles of the lattice diagonal (the scene's on_diagonal hook,
     |x - y| < dx/2, which stay on it by symmetry), s = (x + y)/sqrt 2, against the exact_diagonal hook over the window of
     tests/test_implosion.py, s in (0.05, 0.25). The contact of the blip: the planar Riemann problem of the
-    initial jump, its high and low states read from the scene's initial state (low_region hook)."""
-    from ..analysis.exact_riemann import ExactRiemann
+    initial jump (the diagonal_solver hook, in the mirrored coordinate -s)."""
     sc = scene_named("implosion.py")
     cfg = sc.resolve([("n", n), ("t_end", 0.05)])
     init = sc.initial_state(cfg)
-    low = sc.hook("low_region", "the bench's implosion")(cfg, np.asarray(init.x, float))
-    high_state, low_state = ((float(init.rho[k]), 0.0, float(init.p[k])) for k in
-                             (np.flatnonzero(~low)[0], np.flatnonzero(low)[0]))
     diagonal = sc.hook("exact_diagonal", "the bench's implosion")
     on_diagonal = sc.hook("on_diagonal", "the bench's implosion")
-    # exact_diagonal's planar problem: high state at s > s0 = 0.15/sqrt 2, solved in the mirrored coordinate -s
-    ex = ExactRiemann(high_state, low_state, cfg.gamma, x0=-0.15 / np.sqrt(2.0))
+    ex = sc.hook("diagonal_solver", "the bench's implosion")(cfg)
 
     def errors(st):
         on, s = on_diagonal(cfg, st["x"])
