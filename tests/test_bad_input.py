@@ -500,3 +500,22 @@ def test_energy_drift_is_metrics_relative_change():
     for e0, e1 in [*rng.normal(size=(50, 2)), (0.0, 0.3), (2.0, 2.0), (-1.5, -1.4)]:
         old = abs(e1 - e0) / abs(e0) if e0 != 0 else abs(e1 - e0)  # output/run.py's former _drift
         assert relative_change(e0, e1) == old
+
+
+def test_no_room_for_another_simulation_is_a_clear_error(cpu64, monkeypatch):
+    # Given a process whose Taichi runtime holds nearly its limit of field trees (Taichi 1.7.4 crashes with a
+    # segmentation fault past it: the bench's worker at its 99th point), here simulated by lowering the limit
+    # to the trees already made plus fewer than a Simulation needs
+    from taichi.lang import impl
+    from tisph import backend
+    from tisph.core.simulation import Simulation
+    from tisph.errors import BackendError
+    from tisph.scene import SCENES_DIR, load_scene
+    used = impl.get_runtime().prog.get_snode_tree_size()
+    monkeypatch.setattr(backend, "FIELD_TREES", used + backend.FIELD_TREES_PER_SIMULATION - 1)
+    sc = load_scene(SCENES_DIR / "shock_tube.py")
+    cfg = sc.resolve([("n", 40)])
+    # Then a new Simulation is refused with an error that names the limit, before it allocates anything
+    with pytest.raises(BackendError, match="field trees: no room for another Simulation"):
+        Simulation(cfg, sc.initial_state(cfg))
+    assert impl.get_runtime().prog.get_snode_tree_size() == used

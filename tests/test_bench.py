@@ -232,3 +232,14 @@ def test_radial_problems_points_and_peer_column(cpu64, monkeypatch, tmp_path):
     assert len(rows) == 1 and rows[0]["kind"] == "skipped" and "no PySPH venv" in rows[0]["reason"]
     text = write_all(tmp_path, [noh, sedov, rec] + rows)
     assert "## Noh and Sedov against their exact solutions" in text and "## 3D Sedov step" in text
+
+
+def test_a_backend_group_runs_in_workers_of_bounded_size(monkeypatch):
+    # Given 95 tasks of one (backend, precision) (a Taichi process holds at most 512 field trees, ~5 a point)
+    seen = []
+    monkeypatch.setattr(bench, "_run_worker", lambda b, fp, tasks, plan, timeout, out: seen.append(len(tasks))
+                        or [dict(kind="point", i=t["i"]) for t in tasks])
+    rows = bench.run_group("cpu", "f64", [dict(kind="point", i=i) for i in range(95)], {}, 10.0)
+    # Then they run in workers of at most TASKS_PER_WORKER tasks, every task once and in order
+    assert seen == [40, 40, 15] and bench.TASKS_PER_WORKER == 40
+    assert [r["i"] for r in rows] == list(range(95))

@@ -192,6 +192,23 @@ def float_bits_int():
     return ti.i64 if is_f64() else ti.i32
 
 
+FIELD_TREES = 512  # Taichi 1.7.4's LLVM backends hold at most 512 field (SNode) trees a process, then crash
+FIELD_TREES_PER_SIMULATION = 8  # a Simulation makes about 5 (tisph.studies.bench: 6, 11, 16 after 1, 2, 3)
+
+
+def check_field_room():
+    """Raise BackendError before a Simulation would pass Taichi's limit of field trees in this process (past it
+    Taichi 1.7.4 crashes with a segmentation fault, not an error: the bench's cpu f64 worker at its 99th point).
+    Fields are never freed while the runtime lives, so a long study runs its points in several processes."""
+    from taichi.lang import impl
+    from .errors import BackendError
+    prog = impl.get_runtime().prog
+    used = prog.get_snode_tree_size() if prog is not None and hasattr(prog, "get_snode_tree_size") else 0
+    if used + FIELD_TREES_PER_SIMULATION > FIELD_TREES:
+        raise BackendError(f"this process has made {used} of Taichi's {FIELD_TREES} field trees: no room for "
+                           "another Simulation; run further simulations in a new process")
+
+
 def current():
     """The running backend as a dict (arch, fp), or None if `init` has not been called."""
     return None if _current is None else dict(_current)

@@ -9,6 +9,7 @@ import numpy as np
 import taichi as ti
 
 from ..physics.eos import IdealGas
+from ..backend import check_field_room
 from ..errors import SimulationFailure, StepLimitReached
 from .box import Box
 from .gradients import GradientPass
@@ -43,6 +44,7 @@ def _power_of_root2(x, up):
 class Simulation:
     def __init__(self, cfg, initial, method=None):
         """`initial` is a scene's InitialState; `method` overrides cfg.method."""
+        check_field_room()  # a clear error where Taichi would crash (backend.py)
         self.cfg = cfg
         self.method_name = method or cfg.method
         self.dim = cfg.dim

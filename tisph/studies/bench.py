@@ -212,9 +212,21 @@ def _progress(r, backend, fp, t0):
           flush=True)
 
 
+TASKS_PER_WORKER = 40  # a Simulation makes ~5 Taichi field trees, and a process holds at most 512 (backend.py)
+
+
 def run_group(backend, fp, tasks, plan, timeout, out=None):
-    """One (backend, precision) in its own process; returns its records (a crash or a timeout is a record). The
-    implosion's grid reference is kept in `out` (the bench's --out)."""
+    """One (backend, precision) in worker processes of at most TASKS_PER_WORKER tasks each (a long-lived Taichi
+    process runs out of field trees: the default plan's cpu f64 worker died at its 99th task); returns their
+    records (a crash or a timeout is a record, and the later workers still run). The implosion's grid reference
+    is kept in `out` (the bench's --out)."""
+    rows = []
+    for k in range(0, len(tasks), TASKS_PER_WORKER):
+        rows += _run_worker(backend, fp, tasks[k:k + TASKS_PER_WORKER], plan, timeout, out)
+    return rows
+
+
+def _run_worker(backend, fp, tasks, plan, timeout, out):
     cap = plan["gpu"]["cap_s"] if backend != "cpu" else plan["cap_s"]
     with tempfile.TemporaryDirectory(prefix="tisph_bench_") as tmp:
         (Path(tmp) / "plan.json").write_text(json.dumps(dict(backend=backend, fp=fp, tasks=tasks, cap_s=cap,
@@ -230,11 +242,14 @@ def run_group(backend, fp, tasks, plan, timeout, out=None):
                     rows.append(json.loads(line))
                     _progress(rows[-1], backend, fp, t0)
             timer.cancel()
-        if proc.wait() != 0 and len(rows) < len(tasks):
+        rc = proc.wait()
+        if rc != 0 and len(rows) < len(tasks):
+            last = ((Path(tmp) / "stderr.txt").read_text().strip().splitlines() or ["?"])[-1][-200:]
             why = (f"timed out after {timeout:.0f} s" if time.perf_counter() - t0 >= timeout else
-                   ((Path(tmp) / "stderr.txt").read_text().strip().splitlines() or ["?"])[-1][-200:])
+                   f"exit status {rc}{' (signal %d)' % -rc if rc < 0 else ''}, its last line: {last}")
             rows.append(dict(kind="skipped", backend=backend, fp=fp, reason=f"worker stopped after {len(rows)} of "
-                             f"{len(tasks)} tasks: {why}"))
+                             f"{len(tasks)} tasks (from {tasks[len(rows)].get('problem', tasks[len(rows)]['kind'])} "
+                             f"{tasks[len(rows)].get('method')} n={tasks[len(rows)]['n']}): {why}"))
     return rows
 
 
