@@ -15,6 +15,17 @@ other, which SPH allows. `reflect_i` (called in the drift) continues exactly tha
 drift is replaced by its image (position mirrored, normal velocity components reversed), so a walled box
 evolves exactly as the corresponding quadrant of the mirrored system. Crossings are counted and reported in
 diagnostics.csv; a particle still outside after the reflection is a failure (physics.md §10).
+
+Which ghosts. A ghost of i across a wall at distance d_i pairs with a real j (distance d_j) only if
+d_i + d_j <= |x_j - ghost| < s (h_i + h_j) / 2 (s the support in units of h), i.e. (d_i - s h_i / 2) +
+(d_j - s h_j / 2) < 0: one of the two is nearer the wall than half its own support. With H the largest h of the
+reals that are (per wall side), i needs the ghost only if d_i < s (h_i + H) / 2 (if j is one of them, h_j <= H; if
+i is, d_i < s h_i / 2 already); an edge or corner image needs it for each of its walls. That bound is at most the
+largest support s h_max, the radius every particle used before: with constant h the two are the same, with
+adaptive h they differ where h varies, e.g. Sedov's hot core, whose h (4x the wall's) made 1.3 ghosts a real.
+Only ghosts without a single real within reach are left out, so every sum keeps its terms; the
+vectorised rows may group them differently (Sod, 153 particles, to t = 0.2: 1e-14 relative; the implosion,
+constant h: the same bits), and the Sedov step at 48² takes 8 ms instead of 24.
 """
 import itertools
 
@@ -24,29 +35,42 @@ import taichi as ti
 
 @ti.data_oriented
 class MirrorWalls:
-    def __init__(self, box, serial=False, copy_u=False):
+    def __init__(self, box, serial=False, copy_u=False, support=0.0):
         """`serial`: the ghost-copy loops run serially (small N on the CPU, core/loops.py); `copy_u`: ghosts
-        also get their sources' u (for the energy-weighted density, physics/density.py)."""
+        also get their sources' u (for the energy-weighted density, physics/density.py); `support`: the
+        kernel's support in units of h, for the per-particle ghost rule ("Which ghosts", below; 0: the radius
+        alone decides)."""
         dim = box.dim
         self.serial = serial
         self.copy_u = bool(copy_u)
+        # the passes keep a pair a hair (1e-6) beyond the support (passes.may_interact): the rule is wider still
+        self.support = float(support) * (1.0 + 1e-5)
         self.dim, self.lo, self.hi, self.walls = dim, list(box.lo), list(box.hi), box.walls
         self.codes = [code for code in itertools.product((0, 1, 2), repeat=dim)
                       if any(code) and all(self.walls[d] or code[d] == 0 for d in range(dim))]
 
-    def count_np(self, x, radius):
-        """How many ghosts `generate` makes for the positions x (N x dim) at `radius`, in NumPy (the same rule:
-        a particle gets the image of a code if it is nearer than `radius` to each of the code's walls): sizes
-        the first ghost set before any kernel is compiled for it (simulation.py)."""
+    def count_np(self, x, radius, h=None):
+        """How many ghosts `generate` makes for the positions x (N x dim) and smoothing lengths h at `radius`,
+        in NumPy (the same rule: a particle gets the image of a code if it is nearer than `radius`, and than its
+        reach across that wall ("Which ghosts"), to each of the code's walls): sizes the first ghost set before
+        any kernel is compiled for it (simulation.py)."""
         x = np.asarray(x, float).reshape(-1, self.dim)
+        h = np.zeros(len(x)) if h is None else np.asarray(h, float).reshape(-1)
+        dist = {}
+        for d in range(self.dim):
+            for c, gap in ((1, x[:, d] - self.lo[d]), (2, self.hi[d] - x[:, d])):
+                reach = np.full(len(x), radius)
+                if self.support > 0.0:
+                    near_own = gap < 0.5 * self.support * h
+                    big = h[near_own].max() if near_own.any() else 0.0
+                    reach = np.minimum(reach, 0.5 * self.support * (h + big))
+                dist[d, c] = gap < reach
         total = 0
         for code in self.codes:
             near = np.ones(len(x), bool)
             for d, c in enumerate(code):
-                if c == 1:
-                    near &= x[:, d] - self.lo[d] < radius
-                elif c == 2:
-                    near &= self.hi[d] - x[:, d] < radius
+                if c:
+                    near &= dist[d, c]
             total += int(np.count_nonzero(near))
         return total
 
@@ -100,26 +124,49 @@ class MirrorWalls:
     def generate_loops(self, reals: ti.template(), ghosts: ti.template(), radius):
         ghosts.count[None] = 0
         ti.loop_config(serialize=True)
-        for i in range(reals.n):
-            xi = reals.x[i]
-            for code in ti.static(self.codes):
-                near = True
-                for d in ti.static(range(self.dim)):
-                    if ti.static(code[d] == 1):
-                        if xi[d] - self.lo[d] >= radius:
-                            near = False
-                    elif ti.static(code[d] == 2):
-                        if self.hi[d] - xi[d] >= radius:
-                            near = False
-                if near:
-                    k = ghosts.count[None]
-                    ghosts.count[None] = k + 1
-                    if k < ghosts.capacity:
-                        flip = ti.Vector(code, dt=ti.i32)
-                        ghosts.src[k] = i
-                        ghosts.flip[k] = flip
-                        ghosts.x[k] = self.mirror(xi, flip)
+        for _ in range(1):  # one serial task: the side maxima below are loop-carried locals
+            # big_lo/hi[d]: the largest h of the reals nearer to that wall than half their support ("Which ghosts")
+            big_lo = ti.Vector.zero(float, self.dim)
+            big_hi = ti.Vector.zero(float, self.dim)
+            if ti.static(self.support > 0.0):
+                for i in range(reals.n):
+                    half = 0.5 * self.support * reals.h[i]
+                    for d in ti.static(range(self.dim)):
+                        if ti.static(self.walls[d]):
+                            if reals.x[i][d] - self.lo[d] < half:
+                                big_lo[d] = ti.max(big_lo[d], reals.h[i])
+                            if self.hi[d] - reals.x[i][d] < half:
+                                big_hi[d] = ti.max(big_hi[d], reals.h[i])
+            for i in range(reals.n):
+                self._images_of(reals, ghosts, radius, big_lo, big_hi, i)
         return ghosts.count[None]
+
+    @ti.func
+    def _images_of(self, reals: ti.template(), ghosts: ti.template(), radius, big_lo, big_hi, i):
+        """Append particle i's images (every code whose walls are all within i's reach) to the ghosts."""
+        xi = reals.x[i]
+        for code in ti.static(self.codes):
+            near = True
+            for d in ti.static(range(self.dim)):
+                if ti.static(code[d] != 0):
+                    gap, big = 0.0, 0.0
+                    if ti.static(code[d] == 1):
+                        gap, big = xi[d] - self.lo[d], big_lo[d]
+                    else:
+                        gap, big = self.hi[d] - xi[d], big_hi[d]
+                    reach = radius
+                    if ti.static(self.support > 0.0):
+                        reach = ti.min(radius, 0.5 * self.support * (reals.h[i] + big))
+                    if gap >= reach:
+                        near = False
+            if near:
+                k = ghosts.count[None]
+                ghosts.count[None] = k + 1
+                if k < ghosts.capacity:
+                    flip = ti.Vector(code, dt=ti.i32)
+                    ghosts.src[k] = i
+                    ghosts.flip[k] = flip
+                    ghosts.x[k] = self.mirror(xi, flip)
 
     @ti.kernel
     def fill_geometry(self, reals: ti.template(), ghosts: ti.template(), n: ti.i32):
