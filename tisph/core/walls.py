@@ -1,6 +1,6 @@
 """Reflecting walls by mirror ghost particles (physics.md §8), for boxes in 1D, 2D and 3D.
 
-For each real particle within `radius` (the largest kernel support) of a wall, a ghost sits at the mirrored
+For each real particle within its reach of a wall ("Which ghosts", below), a ghost sits at the mirrored
 position with the normal velocity reversed and the tangential kept (free slip), and the same m, rho, p, h.
 Edges and corners mirror across every wall involved: each ghost has a per-axis code 0 (none), 1 (lower wall),
 2 (upper wall), and the 3^dim - 1 codes are compile-time combinations. Ghosts never move on their own; they
@@ -25,7 +25,8 @@ largest support s h_max, the radius every particle used before: with constant h 
 adaptive h they differ where h varies, e.g. Sedov's hot core, whose h (4x the wall's) made 1.3 ghosts a real.
 Only ghosts without a single real within reach are left out, so every sum keeps its terms; the
 vectorised rows may group them differently (Sod, 153 particles, to t = 0.2: 1e-14 relative; the implosion,
-constant h: the same bits), and the Sedov step at 48² takes 8 ms instead of 24.
+constant h: the same bits); Sedov at 104² to t = 0.1 kept 13 068 ghosts for 10 816 reals, now 1 728, and runs in
+half the time (benchmarks/NOTES.md, twenty-eighth session).
 """
 import itertools
 
