@@ -248,9 +248,8 @@ def test_a_backend_group_runs_in_workers_of_bounded_size(monkeypatch):
 def test_a_failed_task_is_named_by_its_problem_and_size():
     # Given failure records as the bench's workers write them: a 2D point, and a 3D Sedov step whose task
     # holds particles per side (the classic run fails at step 1 there, docs/stability.md),
-    from tisph.studies.bench_report import _task_label
     point = dict(kind="point", problem="sedov", method="classic", n=576, failure="u < 0")
     step3d = dict(kind="sedov3d", method="classic", n=47, failure="u < 0")
     # Then the summary's line names the problem with its N, and the 3D task as n³, not as a 2D "step N=47"
-    assert _task_label(point) == "sedov N=576"
-    assert _task_label(step3d) == "3D sedov step N=47³"
+    assert bench_problems.task_label(point) == "sedov N=576"
+    assert bench_problems.task_label(step3d) == "3D sedov step N=47³"

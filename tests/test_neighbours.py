@@ -310,17 +310,16 @@ def test_ghost_count_in_numpy_is_the_kernels(cpu64, dim, walls):
     x = rng.uniform(0.0, 1.0, (300, dim))
     reals, ghosts = RealParticles(dim, len(x)), GhostParticles(dim, 1)
     reals.x.from_numpy(x)
-    h = rng.uniform(0.02, 0.1, len(x))
-    reals.h.from_numpy(h)
-    walls_ = MirrorWalls(Box((0.0,) * dim, (1.0,) * dim, walls))
-    by_reach = MirrorWalls(Box((0.0,) * dim, (1.0,) * dim, walls), support=2.0)
+    walls_ = MirrorWalls(Box((0.0,) * dim, (1.0,) * dim, walls), 2.0)
     # When the ghosts are counted in NumPy (what sizes a Simulation's first ghost set, before any kernel is
-    # compiled for it) and by the generating kernel (which counts past its capacity of 1), by the radius alone
-    # and by each particle's reach (walls.py, "Which ghosts"),
+    # compiled for it) and by the generating kernel (which counts past its capacity of 1), with smoothing lengths
+    # whose reach passes the radius everywhere (the radius alone decides) and with a spread of them (each
+    # particle's reach decides, walls.py "Which ghosts"),
     # Then both give the same number (the same rule: nearer than the radius, and the reach, to each wall of an
     # image's code)
-    assert walls_.count_np(x, 0.2) == walls_.generate(reals, ghosts, 0.2) > 0
-    assert by_reach.count_np(x, 0.2, h) == by_reach.generate(reals, ghosts, 0.2) > 0
+    for h in (np.ones(len(x)), rng.uniform(0.02, 0.1, len(x))):
+        reals.h.from_numpy(h)
+        assert walls_.count_np(x, h, 0.2) == walls_.generate(reals, ghosts, 0.2) > 0
 
 
 @pytest.mark.parametrize("dim", [1, 2, 3])
@@ -338,16 +337,16 @@ def test_ghosts_left_out_by_reach_have_no_real_within_support(cpu64, dim):
     x[:3, 0] = [0.01, 0.05, 0.1]
     support, radius = 2.0, 2.0 * h.max()
     sets = {}
-    for rule in (0.0, support):
+    walls_ = MirrorWalls(Box((0.0,) * dim, (1.0,) * dim, (True,) * dim), support)
+    for rule, h_rule in (("radius", np.full(len(x), 10.0)), ("reach", h)):  # h = 10: reach past the radius
         reals, ghosts = RealParticles(dim, len(x)), GhostParticles(dim, 4000)
         reals.x.from_numpy(x)
-        reals.h.from_numpy(h)
-        walls_ = MirrorWalls(Box((0.0,) * dim, (1.0,) * dim, (True,) * dim), support=rule)
+        reals.h.from_numpy(h_rule)
         n = walls_.generate(reals, ghosts, radius)
         sets[rule] = {(int(s_), tuple(f)) : g for s_, f, g in zip(ghosts.src.to_numpy()[:n], ghosts.flip.to_numpy()[:n],
                                                                  ghosts.x.to_numpy()[:n].reshape(n, dim))}
     # When the ghosts are made by the radius alone and by each particle's reach (walls.py, "Which ghosts"),
-    kept, every = sets[support], sets[0.0]
+    kept, every = sets["reach"], sets["radius"]
     # Then the reach keeps a subset, and fewer,
     assert set(kept) <= set(every) and len(kept) < len(every)
     # and no ghost it leaves out has a real within the pair passes' reach of it, support x (h_i + h_j) / 2, even

@@ -77,8 +77,9 @@ class Simulation:
         self.variable_reach = self.adaptive
         self.grid = CellGrid(self.box, self.n, min(need, 4 * self.n + 4096), variable_reach=self.variable_reach,
                              serial=self.serial)
-        self.walls = MirrorWalls(self.box, serial=self.serial, copy_u=cfg.density == "energy" or cfg.conduction > 0.0,
-                                 support=self.kernel.support)  # ghosts by each particle's reach (walls.py)
+        # ghosts within each particle's reach (walls.py, "Which ghosts")
+        self.walls = MirrorWalls(self.box, self.kernel.support, serial=self.serial,
+                                 copy_u=cfg.density == "energy" or cfg.conduction > 0.0)
         self.exact_sums = cfg.sums == "exact"  # order-independent neighbour sums (core/sums.py)
         compact = compact_pairs(self.n)  # the CPU at N >= 4000: pairs collected before the hooks (core/tuning.py)
         self.gradients = (GradientPass(dim=cfg.dim, kernel=self.kernel, grid=self.grid, exact_sums=self.exact_sums,
@@ -101,7 +102,7 @@ class Simulation:
         # compiled for a particle set, so a set that grew at the first step compiled them twice (a small-N
         # Simulation's fused step: 25-40 % of its cold construction, benchmarks/NOTES.md, fifteenth session); grown
         # (and retried) by _neighbours if the ghosts still outgrow it
-        n_ghosts0 = self.walls.count_np(st["x"], self.kernel.support * self.h_max, st["h"])
+        n_ghosts0 = self.walls.count_np(st["x"], st["h"], self.kernel.support * self.h_max)
         self.ghosts = GhostParticles(cfg.dim, 2 * n_ghosts0 + 64, self.extra)
         self.t, self.steps, self.dt = 0.0, 0, None
         self._crossings = 0  # particles reflected at a wall so far (walls.py, "Crossing")

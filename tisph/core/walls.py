@@ -36,11 +36,10 @@ import taichi as ti
 
 @ti.data_oriented
 class MirrorWalls:
-    def __init__(self, box, serial=False, copy_u=False, support=0.0):
-        """`serial`: the ghost-copy loops run serially (small N on the CPU, core/loops.py); `copy_u`: ghosts
-        also get their sources' u (for the energy-weighted density, physics/density.py); `support`: the
-        kernel's support in units of h, for the per-particle ghost rule ("Which ghosts", below; 0: the radius
-        alone decides)."""
+    def __init__(self, box, support, serial=False, copy_u=False):
+        """`support`: the kernel's support in units of h, for each particle's reach ("Which ghosts", above);
+        `serial`: the ghost-copy loops run serially (small N on the CPU, core/loops.py); `copy_u`: ghosts also get
+        their sources' u (for the energy-weighted density, physics/density.py)."""
         dim = box.dim
         self.serial = serial
         self.copy_u = bool(copy_u)
@@ -50,22 +49,19 @@ class MirrorWalls:
         self.codes = [code for code in itertools.product((0, 1, 2), repeat=dim)
                       if any(code) and all(self.walls[d] or code[d] == 0 for d in range(dim))]
 
-    def count_np(self, x, radius, h=None):
+    def count_np(self, x, h, radius):
         """How many ghosts `generate` makes for the positions x (N x dim) and smoothing lengths h at `radius`,
         in NumPy (the same rule: a particle gets the image of a code if it is nearer than `radius`, and than its
         reach across that wall ("Which ghosts"), to each of the code's walls): sizes the first ghost set before
         any kernel is compiled for it (simulation.py)."""
         x = np.asarray(x, float).reshape(-1, self.dim)
-        h = np.zeros(len(x)) if h is None else np.asarray(h, float).reshape(-1)
+        h = np.asarray(h, float).reshape(-1)
         dist = {}
         for d in range(self.dim):
             for c, gap in ((1, x[:, d] - self.lo[d]), (2, self.hi[d] - x[:, d])):
-                reach = np.full(len(x), radius)
-                if self.support > 0.0:
-                    near_own = gap < 0.5 * self.support * h
-                    big = h[near_own].max() if near_own.any() else 0.0
-                    reach = np.minimum(reach, 0.5 * self.support * (h + big))
-                dist[d, c] = gap < reach
+                near_own = gap < 0.5 * self.support * h
+                big = h[near_own].max() if near_own.any() else 0.0
+                dist[d, c] = gap < np.minimum(radius, 0.5 * self.support * (h + big))
         total = 0
         for code in self.codes:
             near = np.ones(len(x), bool)
@@ -129,15 +125,14 @@ class MirrorWalls:
             # big_lo/hi[d]: the largest h of the reals nearer to that wall than half their support ("Which ghosts")
             big_lo = ti.Vector.zero(float, self.dim)
             big_hi = ti.Vector.zero(float, self.dim)
-            if ti.static(self.support > 0.0):
-                for i in range(reals.n):
-                    half = 0.5 * self.support * reals.h[i]
-                    for d in ti.static(range(self.dim)):
-                        if ti.static(self.walls[d]):
-                            if reals.x[i][d] - self.lo[d] < half:
-                                big_lo[d] = ti.max(big_lo[d], reals.h[i])
-                            if self.hi[d] - reals.x[i][d] < half:
-                                big_hi[d] = ti.max(big_hi[d], reals.h[i])
+            for i in range(reals.n):
+                half = 0.5 * self.support * reals.h[i]
+                for d in ti.static(range(self.dim)):
+                    if ti.static(self.walls[d]):
+                        if reals.x[i][d] - self.lo[d] < half:
+                            big_lo[d] = ti.max(big_lo[d], reals.h[i])
+                        if self.hi[d] - reals.x[i][d] < half:
+                            big_hi[d] = ti.max(big_hi[d], reals.h[i])
             for i in range(reals.n):
                 self._images_of(reals, ghosts, radius, big_lo, big_hi, i)
         return ghosts.count[None]
@@ -155,10 +150,8 @@ class MirrorWalls:
                         gap, big = xi[d] - self.lo[d], big_lo[d]
                     else:
                         gap, big = self.hi[d] - xi[d], big_hi[d]
-                    reach = radius
-                    if ti.static(self.support > 0.0):
-                        reach = ti.min(radius, 0.5 * self.support * (reals.h[i] + big))
-                    if gap >= reach:
+                    # never past `radius`, the grid's padding for ghosts (simulation._support_and_width)
+                    if gap >= ti.min(radius, 0.5 * self.support * (reals.h[i] + big)):
                         near = False
             if near:
                 k = ghosts.count[None]

@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from . import run_dir
-from .bench_problems import PROBLEMS, scene_named, use_grid_cache
+from .bench_problems import PROBLEMS, scene_named, task_label, use_grid_cache
 from .load import load_probe, machine_load, timed
 
 OUT = run_dir("bench")
@@ -203,10 +203,9 @@ def detect_backends(names):
 
 
 def _progress(r, backend, fp, t0):
-    res = (r["failure"][:100] if r.get("failure") else f"{'3D sedov ' if r['kind'] == 'sedov3d' else ''}step "
-           f"N={r['n']}: {r['step_s'] * 1e3:.3g} ms"
-           if r["kind"] != "point" else f"{r['problem']} N={r['n']}: L1(rho) {r['L1_rho']:.4g}, solve "
-           f"{r['solve_s']:.3g} s x{r['repeats']}")
+    res = (r["failure"][:100] if r.get("failure") else f"{r['step_s'] * 1e3:.3g} ms" if r["kind"] != "point" else
+           f"L1(rho) {r['L1_rho']:.4g}, solve {r['solve_s']:.3g} s x{r['repeats']}")
+    res = f"{task_label(r)}: {res}"
     print(f"  [{time.perf_counter() - t0:5.0f} s] {backend} {fp} {r.get('method')} {res} (loadavg "
           f"{r.get('loadavg', float('nan')):.1f}, others {r.get('pre_busy', float('nan')):.2f})", file=sys.stderr,
           flush=True)
@@ -248,8 +247,8 @@ def _run_worker(backend, fp, tasks, plan, timeout, out):
             why = (f"timed out after {timeout:.0f} s" if time.perf_counter() - t0 >= timeout else
                    f"exit status {rc}{' (signal %d)' % -rc if rc < 0 else ''}, its last line: {last}")
             rows.append(dict(kind="skipped", backend=backend, fp=fp, reason=f"worker stopped after {len(rows)} of "
-                             f"{len(tasks)} tasks (from {tasks[len(rows)].get('problem', tasks[len(rows)]['kind'])} "
-                             f"{tasks[len(rows)].get('method')} n={tasks[len(rows)]['n']}): {why}"))
+                             f"{len(tasks)} tasks (from {task_label(tasks[len(rows)])} "
+                             f"{tasks[len(rows)].get('method')}): {why}"))
     return rows
 
 

@@ -168,3 +168,14 @@ PROBLEMS = {
     "sedov": (functools.partial(build_radial, "sedov.py", "L1_rho_bins"), 2,  # 104: PySPH's N (the peer's size)
               dict(quick=(24, 32), default=(24, 32, 48, 64, 104, 160), full=(24, 32, 48, 64, 104, 160, 224))),
 }
+
+
+def task_label(r):
+    """What a bench task or record was, for the progress lines and the summary: its problem and N. A 3D Sedov
+    task's n is particles per side (N = n³; its record keeps that as n_param), a scaling task is the implosion's
+    step at N."""
+    if r.get("kind") == "sedov3d":
+        return f"3D sedov step N={r.get('n_param', r.get('n'))}³"
+    if r.get("kind") == "scaling":
+        return f"implosion step N={r.get('n')}"
+    return f"{r.get('problem')} N={r.get('n')}"

@@ -14,6 +14,7 @@ import numpy as np
 from ..analysis.metrics import fit_order, pareto_front
 from ..output.tables import markdown_table, write_csv
 from ..render import charts
+from .bench_problems import task_label
 from .load import TARGETS
 
 TITLES = {"mg83": "MG83 tube, 1D, t = 0.2", "sod": "Sod, 1D, t = 0.2", "tube2d": "MG83 tube, planar 2D, t = 0.2",
@@ -214,17 +215,6 @@ def radial_table(rows):
 
 
 # ---------------------------------------------------------------------------------------------- tables, files
-def _task_label(r):
-    """What a failed task was: its problem and N; a 3D Sedov task's n is particles per side (N = n³), set before
-    the run could report its N."""
-    if r.get("kind") == "sedov3d":
-        n = r.get("n_param", r.get("n"))
-        return f"3D sedov step N={n}³"
-    if r.get("kind") == "scaling":
-        return f"implosion step N≈{r.get('n'):.0e}" if isinstance(r.get("n"), (int, float)) else "implosion step"
-    return f"{r.get('problem')} N={r.get('n')}"
-
-
 def _f(v, spec=".3g"):
     return "-" if v is None or (isinstance(v, float) and not np.isfinite(v)) else format(v, spec)
 
@@ -265,7 +255,7 @@ def summary(rows, orders, slopes, rat):
         if r.get("kind") == "skipped":
             out.append(f"- skipped {r['backend']} {r['fp']}: {r['reason']}")
         elif r.get("failure") and r.get("kind") in ("point", "peer", "scaling", "sedov3d"):
-            out.append(f"- failed {r.get('backend')} {r.get('fp')} {_task_label(r)} {r.get('method')}: "
+            out.append(f"- failed {r.get('backend')} {r.get('fp')} {task_label(r)} {r.get('method')}: "
                        f"{r['failure'][:160]}")
     out += ["", "## Measured points", "", measured_table(rows), "",
             "`*`: fewer runs than planned (solve time over the cap); solve = median of the runs.", "",
